@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from ellipse_planner import uncertain_box, world_aabb
-from ellipse_planner.derivation import box_frame_point, paper_box, touching_perturbation
 from ellipse_planner.scenario import paper_scenario
-from ellipse_planner.study import box_study, conservativeness_over_time, format_table
+from ellipse_planner.studies.box_monte_carlo import box_study, conservativeness_over_time
+from ellipse_planner.studies.derivation import box_frame_point, paper_box, touching_perturbation
+from ellipse_planner.viz.tables import format_table
 
 DEG = np.pi / 180.0
 

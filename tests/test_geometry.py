@@ -15,7 +15,7 @@ from ellipse_planner import (
     uncertain_set_radius,
     world_aabb,
 )
-from ellipse_planner.derivation import brute_force_box, paper_box
+from ellipse_planner.studies.derivation import brute_force_box, paper_box
 
 DEG = np.pi / 180.0
 FIG1 = (5.0, 2.0, 135 * DEG, 0.5, 1.5, 20 * DEG)

@@ -5,7 +5,7 @@ import pytest
 
 from ellipse_planner.certify import certify
 from ellipse_planner.objective import Objective
-from ellipse_planner.path import SplinePath
+from ellipse_planner.paths import SplinePath
 from ellipse_planner.planner import plan
 from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid, paper_scenario
 

@@ -78,7 +78,8 @@ def test_robust_path_never_touches_an_admissible_ellipse(planned, model):
     sc, robust, _ = planned
     res = robustness(sc, robust.x, runs=300, perturbation=model, rng=1)
     assert res.collided_runs == 0 and res.max_obstacle_function < 0
-    assert res.curves.shape == (300, 701) and res.maxima.shape == (300,)
+    # [0, horizon] = [0, 10] s at dt = 0.01 s
+    assert res.curves.shape == (300, 1001) and res.maxima.shape == (300,)
     np.testing.assert_array_equal(res.curves.max(axis=1), res.maxima)
     np.testing.assert_array_equal(res.curves.max(axis=0), res.envelope_max)
     np.testing.assert_array_equal(res.curves[res.worst_run], res.worst_curve)
@@ -107,7 +108,7 @@ def test_deterministic_chunked_and_bounded(planned):
     sc, robust, _ = planned
     a = robustness(sc, robust.x, runs=1200, perturbation="iid", rng=5, keep_curves=False)
     b = robustness(sc, robust.x, runs=1200, perturbation="iid", rng=5)
-    assert a.curves is None and b.curves.shape == (1200, 701)
+    assert a.curves is None and b.curves.shape == (1200, 1001)
     np.testing.assert_array_equal(a.maxima, b.maxima)
     np.testing.assert_array_equal(a.envelope_max, b.envelope_max)
     c = robustness(sc, robust.x, runs=1200, perturbation="iid", rng=6, keep_curves=False)

@@ -24,7 +24,7 @@ from ellipse_planner import (
     uncertain_set_area,
     uncertain_set_radius,
 )
-from ellipse_planner.path import SplinePath
+from ellipse_planner.paths import SplinePath
 from ellipse_planner.safe_sets import (
     SAFE_SETS,
     safe_set_area,
@@ -212,7 +212,7 @@ def test_n_starts_keeps_the_first_start_and_returns_the_best():
 
 
 def test_area_over_time_orders_the_sets():
-    from ellipse_planner.beyond_box import area_over_time
+    from ellipse_planner.studies.beyond_the_box import area_over_time
 
     areas = area_over_time(paper_scenario(), [0.0, 2.5], n_psi=512)
     assert set(areas) == {"true", *SAFE_SETS}

@@ -1,4 +1,4 @@
-"""GA settings and the helpers of notebook 03 (ellipse_planner.tuning), and its slider panel."""
+"""GA settings and the helpers of notebook 03 (``studies.ga_tuning``), and its slider panel."""
 
 from __future__ import annotations
 
@@ -12,13 +12,13 @@ from scipy.optimize import OptimizeResult
 from ellipse_planner import ga
 from ellipse_planner.certify import certify
 from ellipse_planner.objective import Objective
+from ellipse_planner.planner import plan
 from ellipse_planner.scenario import paper_scenario
-from ellipse_planner.tuning import (
+from ellipse_planner.studies.ga_tuning import (
     FACTORS,
     PAPER_GA_OPTIONS,
     TUNED_GA_OPTIONS,
     Summary,
-    de_plan,
     padded_history,
     pick_best,
     run_seeds,
@@ -105,17 +105,18 @@ def test_run_seeds_is_deterministic_and_an_executor_changes_nothing(scenario):
     assert not np.array_equal(serial[0].x, serial[1].x)
 
 
-def test_de_plan_spends_its_budget_and_reports_the_paper_objective(scenario):
-    res = de_plan(scenario, rng=1, max_nfev=600, popsize=5)  # 30 individuals, 19 generations
-    assert res.nfev == 600 and res.nit == 19
+def test_de_through_plan_spends_its_budget_and_reports_the_paper_objective(scenario):
+    res = plan(scenario, rng=1, minimizer="de", max_nfev=600, popsize=5, max_attempts=1)
+    assert res.nfev == 600 and res.nit == 19  # 30 individuals, 19 generations
+    assert res.minimizer == "de"
     assert res.x.shape == (6,) and np.all((res.x >= 0) & (res.x < 1))
     assert res.fun == pytest.approx(Objective(scenario)(res.x[None])[0], rel=1e-12)
     assert res.certified == certify(scenario, res.x).certified == res.success
     assert res.sample_collision_free == (res.collisions == 0)
-    again = de_plan(scenario, rng=1, max_nfev=600, popsize=5)
+    again = plan(scenario, rng=1, minimizer="de", max_nfev=600, popsize=5, max_attempts=1)
     np.testing.assert_array_equal(res.x, again.x)
     with pytest.raises(ValueError, match="max_nfev"):
-        de_plan(scenario, rng=1, max_nfev=50, popsize=5)
+        plan(scenario, rng=1, minimizer="de", max_nfev=50, popsize=5)
 
 
 def test_ga_panel_runs_its_callback():
@@ -125,7 +126,7 @@ def test_ga_panel_runs_its_callback():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ellipse_planner.widgets import ga_panel, set_and_run
+    from ellipse_planner.viz.panels import ga_panel, set_and_run
 
     panel = ga_panel(population_size=20)
     names = {c._kwarg for c in panel.kwargs_widgets}

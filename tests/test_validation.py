@@ -5,7 +5,7 @@ import pytest
 
 from ellipse_planner.geometry import uncertain_box
 from ellipse_planner.scenario import Obstacle, Sinusoid, paper_scenario
-from ellipse_planner.validation import box_monte_carlo
+from ellipse_planner.studies.box_monte_carlo import box_monte_carlo
 
 DEG = np.pi / 180.0
 

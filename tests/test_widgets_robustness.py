@@ -12,7 +12,7 @@ def test_robustness_panel_runs_its_callback():
     import matplotlib.pyplot as plt
 
     from ellipse_planner.robustness import PERTURBATIONS
-    from ellipse_planner.widgets import robustness_panel, set_and_run
+    from ellipse_planner.viz.panels import robustness_panel, set_and_run
 
     panel = robustness_panel(runs=100)
     controls = {c._kwarg: c for c in panel.kwargs_widgets}

@@ -2,10 +2,17 @@
 
 A workbook reproducing and extending G.K. Singh and A. Gopal, "Path Planning in the Presence
 of Dynamically Moving Obstacles with Uncertainty".  This module only re-exports the public
-names.
+names of the core.
+
+The core is the flat set of modules here, in the paper's order: ``geometry`` (§3.1),
+``scenario``, ``paths`` (§2, §4), ``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and
+``minimizers``, ``planner``, ``robustness`` (§4.1), ``cli``; ``checks`` holds the argument
+checks they share.  ``ellipse_planner.studies`` holds what the notebooks compute and
+``ellipse_planner.viz`` every figure, slider panel and table; the core imports neither.
 """
 
-from .certify import Certificate, certify
+from . import ga
+from .certify import Certificate, certify, certify_best
 from .geometry import (
     AreaEstimate,
     Conservativeness,
@@ -20,11 +27,30 @@ from .geometry import (
     uncertain_set_radius,
     world_aabb,
 )
+from .minimizers import MINIMIZERS, de_minimize, get_minimizer, register_minimizer
 from .objective import Objective
-from .path import SplinePath
+from .paths import (
+    PATH_FAMILIES,
+    PathFamily,
+    SplinePath,
+    get_path,
+    paper_path,
+    register_path_family,
+    resolve_path,
+    time_grid,
+)
 from .planner import plan
 from .robustness import RobustnessResult, nominal_scenario, robustness, scaled_scenario
-from .safe_sets import SAFE_SETS, safe_set_area, safe_set_radius, safe_set_value
+from .safe_sets import (
+    SAFE_SETS,
+    SafeSet,
+    SafeSetGrid,
+    get_safe_set,
+    register_safe_set,
+    safe_set_area,
+    safe_set_radius,
+    safe_set_value,
+)
 from .scenario import (
     Obstacle,
     Scenario,
@@ -41,26 +67,42 @@ __all__ = [
     "AreaEstimate",
     "Certificate",
     "Conservativeness",
+    "MINIMIZERS",
     "Objective",
+    "Obstacle",
+    "PATH_FAMILIES",
+    "PathFamily",
     "RobustnessResult",
     "SAFE_SETS",
-    "Obstacle",
+    "SafeSet",
+    "SafeSetGrid",
     "Scenario",
     "ScenarioError",
     "Sinusoid",
     "SplinePath",
     "Table",
     "certify",
+    "certify_best",
     "conservativeness",
+    "de_minimize",
     "ellipse_extent",
     "ellipse_points",
     "ellipse_signed_distance",
+    "ga",
+    "get_minimizer",
+    "get_path",
+    "get_safe_set",
     "get_scenario",
     "in_uncertain_set",
     "load_scenario",
     "nominal_scenario",
+    "paper_path",
     "paper_scenario",
     "plan",
+    "register_minimizer",
+    "register_path_family",
+    "register_safe_set",
+    "resolve_path",
     "robustness",
     "safe_set_area",
     "safe_set_radius",
@@ -68,6 +110,7 @@ __all__ = [
     "sample_admissible",
     "scaled_scenario",
     "scenario_from_dict",
+    "time_grid",
     "uncertain_box",
     "uncertain_set_area",
     "uncertain_set_radius",

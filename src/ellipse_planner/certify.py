@@ -2,8 +2,9 @@
 
 The paper checks the obstacle function only at time samples.  Paths that minimise length
 graze the boxes, and between two samples they can cut through a corner.  :func:`certify`
-proves a path clear of every box on the whole interval ``[0, t_goal]``, or returns the first
-time it cannot.
+proves a path clear of every box on the whole interval ``[0, horizon]`` (the path to
+``t_goal`` and the wait at the goal until the scenario's horizon), or returns the first time
+it cannot.
 
 Method: interval refinement with a Lipschitz bound.  For one obstacle the clearance
 ``g(t) = max(|u| - a_rb, |v| - b_rb)`` (positive outside the box; ``(u, v)`` the robot in
@@ -13,15 +14,17 @@ the box frame) satisfies ``|g'(t)| <= L`` with
 
 because ``u' = (p' - c') . e + (p - c) . e' theta'`` with ``|e'| = 1`` (so
 ``|u'| <= |p' - c'| + |p - c| omega``), and ``a_rb = h|cos theta| + k|sin theta| + const``
-changes at most ``sqrt(h^2 + k^2) omega``.  ``v_robot`` bounds the path's speed
-(:meth:`SplinePath.speed_bound`), ``v_centre`` and ``omega`` the obstacle's centre speed and
-rotation rate (``speed_bound()`` of its trajectories), and ``R`` bounds ``|p - c|`` on the
-interval (its value at the midpoint plus the relative motion over the half-width).  So on an
-interval with midpoint ``t_m`` and half-width ``w``, ``g >= g(t_m) - L w``: if that is
-positive the interval is proved clear; if ``g(t_m) <= 0`` the path is inside the box at
-``t_m``; otherwise the interval is halved.  Only intervals near a box are refined.
+changes at most ``sqrt(h^2 + k^2) omega``. ``v_robot`` bounds the path's speed (the family's
+``speed_bound``; zero while waiting at the goal), ``v_centre`` and ``omega`` the obstacle's
+centre speed and rotation rate (``speed_bound()`` of its trajectories), and ``R`` bounds
+``|p - c|`` on the interval (its value at the midpoint plus the relative motion over the
+half-width).  So on an interval with midpoint ``t_m`` and half-width ``w``,
+``g >= g(t_m) - L w``: if that is positive the interval is proved clear; if ``g(t_m) <= 0``
+the path is inside the box at ``t_m``; otherwise the interval is halved.  Only intervals
+near a box are refined.
 
-Safe sets (``safe_set="hull"`` or ``"exact"``, :mod:`ellipse_planner.safe_sets`): the
+Safe sets (:mod:`ellipse_planner.safe_sets`): the clearance and the bound come from the
+set's ``clearance`` and ``lipschitz`` methods.  For ``"hull"`` and ``"exact"`` the
 clearance is minus the safe set's margin function, ``max_i (|n_i . (p - c)| - H_i)`` over
 the polygon's half-planes (and a min over the rotation pieces for ``"exact"``).  Each term
 has the same bound ``L``: ``n_i`` is a unit normal rotating with ``theta``, so
@@ -29,6 +32,10 @@ has the same bound ``L``: ``n_i`` is a unit normal rotating with ``theta``, so
 alpha_i)| + k |sin(theta + alpha_i)|`` changes at most ``sqrt(h^2 + k^2) omega``; a max or
 min of functions with one Lipschitz constant keeps it.  So the refinement is the same, only
 ``g`` changes.
+
+The repair step every optimiser shares (:func:`certify_best`): rank the final population
+by fitness, keep the members that are collision-free on the samples, and certify them in
+turn; the first that passes is the result.
 """
 
 from __future__ import annotations
@@ -37,10 +44,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .path import SplinePath
-from .safe_sets import SafeSetTables, check_safe_set, polygon_values
+from .checks import check_count, nonneg, positive
+from .paths import resolve_path
+from .safe_sets import get_safe_set
 
-__all__ = ["Certificate", "certify"]
+__all__ = ["Certificate", "certify", "certify_best"]
 
 
 class Certificate(NamedTuple):
@@ -49,13 +57,13 @@ class Certificate(NamedTuple):
     Attributes
     ----------
     certified : bool
-        True when the path is proved clear of every box on ``[0, t_goal]``.
+        True when the path is proved clear of every safe set on ``[0, horizon]``.
     t_fail : float or None
         First time [s] from which the path cannot be proved clear (to within ``min_step``):
         every earlier instant is proved clear.
     reason : str
-        ``"certified"``; ``"collision"`` when the path is proved to be inside a box at some
-        time (it enters at about ``t_fail``); ``"unresolved"`` when no time was proved
+        ``"certified"``; ``"collision"`` when the path is proved to be inside a safe set at
+        some time (it enters at about ``t_fail``); ``"unresolved"`` when no time was proved
         inside but the clearance could not be proved positive (a path grazing a box).
     obstacle : str or None
         Name of the obstacle at ``t_fail``.
@@ -75,84 +83,77 @@ class Certificate(NamedTuple):
     evaluations: int
 
 
-def _clearance(obstacle, p, t, margin, safe_set="box"):
-    """Clearance ``max(|u| - a_rb, |v| - b_rb)`` and ``|p - c|`` of points ``p`` at times ``t``.
-
-    For the polygon safe sets, minus their margin function (positive outside).
-    """
-    if safe_set != "box":
-        tables = SafeSetTables(obstacle, t, safe_set)
-        dx, dy = p[:, 0] - tables.xc, p[:, 1] - tables.yc
-        c, s = np.cos(tables.theta), np.sin(tables.theta)
-        g = -polygon_values(dx * c + dy * s, dy * c - dx * s, tables, margin)
-        return g, np.hypot(dx, dy)
-    xc, yc, th, a_rb, b_rb = obstacle.box(t)
-    dx, dy = p[:, 0] - xc, p[:, 1] - yc
-    c, s = np.cos(th), np.sin(th)
-    u, v = dx * c + dy * s, dy * c - dx * s
-    g = np.maximum(np.abs(u) - a_rb - margin, np.abs(v) - b_rb - margin)
-    return g, np.hypot(dx, dy)
-
-
 def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
             max_evaluations=2_000_000, safe_set="box"):
-    """Prove a path collision-free against the scenario's boxes on ``[0, t_goal]``.
+    """Prove a path collision-free against the scenario's safe sets on ``[0, horizon]``.
 
     Parameters
     ----------
     scenario : Scenario
     x : array_like
         Free path parameters ``(n_free,)`` (the paper's ``[X1, X2, X3, Y1, Y2, Y3]``).
-    path : SplinePath, optional
+    path : PathFamily, optional
         Path family (default: the paper's, with the scenario's start and goal).
     margin : float
-        Extra half-width on every box [length]; certify with ``margin > 0`` to prove a
-        clearance of at least ``margin``.
+        Extra half-width on every box [length], ``>= 0``; certify with ``margin > 0`` to
+        prove a clearance of at least ``margin``.
     min_step : float
-        Smallest interval [s] refined before giving up ("unresolved").
+        Smallest interval [s] refined before giving up ("unresolved"), ``> 0``.
     n_initial : int
-        Initial intervals per obstacle.
+        Initial intervals per obstacle on the path, and again on the wait, ``>= 1``.
     max_evaluations : int
-        Safety cap on work; exceeding it reports "unresolved" at the earliest open interval.
-    safe_set : {"box", "hull", "exact"}
+        Cap on work, ``>= 1``; exceeding it reports "unresolved" at the earliest open
+        interval.
+    safe_set : str or SafeSet
         Prove the path clear of this safe set (:mod:`ellipse_planner.safe_sets`) instead of
-        the paper's box; every one contains the exact uncertain set.
+        the paper's box; every registered one contains the exact uncertain set.
 
     Returns
     -------
     Certificate
     """
-    check_safe_set(safe_set)
-    if path is None:
-        path = SplinePath(start=scenario.start, goal=scenario.goal)
-    x = np.asarray(x, dtype=float).reshape(-1)
-    if x.size != path.n_free:
-        raise ValueError(f"x must have {path.n_free} entries (got {x.size})")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("x must be finite")
-    v_robot = float(path.speed_bound(x[None, :])[0])
+    path = resolve_path(scenario, path)
+    safe_set = get_safe_set(safe_set)
+    margin = float(nonneg("margin", margin))
+    min_step = positive("min_step", min_step)
+    n_initial = check_count("n_initial", n_initial, 1)
+    max_evaluations = check_count("max_evaluations", max_evaluations, 1)
+    x = path.check_x(x)
+    if x.shape[0] != 1:
+        raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
+    x = x[0]
+    v_path = float(path.speed_bound(x[None, :])[0])
     obstacles = scenario.obstacles
     speeds = np.array([np.hypot(o.x.speed_bound(), o.y.speed_bound()) for o in obstacles])
-    omegas = np.array([o.theta.speed_bound() for o in obstacles])
-    extras = np.array([np.hypot(o.h, o.k) for o in obstacles])
-    edges = np.linspace(0.0, path.t_goal, int(n_initial) + 1)
-    lo = np.tile(edges[:-1], len(obstacles))
-    hi = np.tile(edges[1:], len(obstacles))
-    who = np.repeat(np.arange(len(obstacles)), int(n_initial))
+    # The path to t_goal, then (if the horizon is later) the wait at the goal, where the
+    # robot is still.
+    pieces = [(0.0, path.t_goal, v_path)]
+    if scenario.horizon > path.t_goal:
+        pieces.append((path.t_goal, float(scenario.horizon), 0.0))
+    lo, hi, v_rob, who = [], [], [], []
+    for t0, t1, v in pieces:
+        edges = np.linspace(t0, t1, n_initial + 1)
+        lo.append(np.tile(edges[:-1], len(obstacles)))
+        hi.append(np.tile(edges[1:], len(obstacles)))
+        v_rob.append(np.full(n_initial * len(obstacles), v))
+        who.append(np.repeat(np.arange(len(obstacles)), n_initial))
+    lo, hi, v_rob, who = (np.concatenate(a) for a in (lo, hi, v_rob, who))
     evaluations, worst, lowest_bound = 0, np.inf, np.inf
     first = (np.inf, None, "certified")  # earliest failure: (time, obstacle, reason)
     collided = False
     while lo.size:
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         p = path.positions(x[None, :], mid)[0]
-        g, dist = np.empty(mid.size), np.empty(mid.size)
+        g, lip = np.empty(mid.size), np.empty(mid.size)
+        v_rel = v_rob + speeds[who]
         for i in np.unique(who):
             sel = who == i
-            g[sel], dist[sel] = _clearance(obstacles[i], p[sel], mid[sel], margin, safe_set)
+            g[sel], dist = safe_set.clearance(obstacles[i], p[sel], mid[sel], margin)
+            # |p - c| on the interval: its value at the midpoint plus the relative motion.
+            radius = dist + v_rel[sel] * half[sel]
+            lip[sel] = safe_set.lipschitz(obstacles[i], v_rel[sel], radius)
         evaluations += mid.size
         worst = min(worst, float(g.min()))
-        lip = v_robot + speeds[who] + (dist + (v_robot + speeds[who]) * half + extras[who]) \
-            * omegas[who]
         bound = g - lip * half
         clear = bound > 0.0
         if clear.any():
@@ -178,9 +179,44 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         right = split & ~hit
         lo = np.concatenate([lo[left], mid[right]])
         hi = np.concatenate([mid[left], hi[right]])
+        v_rob = np.concatenate([v_rob[left], v_rob[right]])
         who = np.concatenate([who[left], who[right]])
     if first[1] is not None:
         reason = "collision" if collided else first[2]
         return Certificate(False, first[0], first[1], reason, worst, evaluations)
     clearance = lowest_bound if np.isfinite(lowest_bound) else np.inf
     return Certificate(True, None, None, "certified", clearance, evaluations)
+
+
+def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10):
+    """The repair step: the best sampled-safe candidate that :func:`certify` proves safe.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    candidates : ndarray (P, n_free)
+        A final population (or a single point as ``(1, n_free)``).
+    candidate_fun : ndarray (P,)
+        Their fitness; candidates are tried in increasing order (stable), duplicates once.
+    objective : Objective
+        The optimised objective: its ``collisions`` picks the sampled-safe candidates, its
+        ``path`` and ``safe_set`` are what is certified (with no margin).
+    n_certify : int
+        How many sampled-safe candidates to try at most.
+
+    Returns
+    -------
+    (ndarray, Certificate) or (None, None)
+        The first certified candidate and its certificate, or ``(None, None)``.
+    """
+    n_certify = check_count("n_certify", n_certify, 1)
+    candidates = objective.path.check_x(candidates)
+    order = np.argsort(np.asarray(candidate_fun, dtype=float), kind="stable")
+    pop = candidates[order]
+    safe = pop[objective.collisions(pop) == 0]
+    _, first = np.unique(safe, axis=0, return_index=True)
+    for cand in safe[np.sort(first)][:n_certify]:
+        c = certify(scenario, cand, path=objective.path, safe_set=objective.safe_set)
+        if c.certified:
+            return cand, c
+    return None, None

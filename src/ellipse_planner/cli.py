@@ -14,9 +14,13 @@ import time
 
 import numpy as np
 
+from .minimizers import MINIMIZERS
+from .paths import PATH_FAMILIES
+from .robustness import PERTURBATIONS
+from .safe_sets import SAFE_SETS
+
 __all__ = ["main"]
 
-SAFE_SETS = ("box", "hull", "exact")  # ellipse_planner.safe_sets.SAFE_SETS, without importing
 PROGRESS_EVERY = 25  # generations between progress lines of `plan`
 
 
@@ -68,13 +72,18 @@ def _add_planning_options(p):
     p.add_argument("--seed", type=_seed, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--mode", choices=("certified", "paper"), default="certified",
                    help="certified (default) or the paper's sampled check only")
+    p.add_argument("--path", choices=tuple(PATH_FAMILIES), default="paper",
+                   help="path family (default: the paper's linear spline, goal at 7 s)")
+    p.add_argument("--minimizer", choices=tuple(MINIMIZERS), default="ga",
+                   help="optimiser: the MATLAB-faithful GA (default) or scipy's "
+                        "differential evolution")
     _add_safe_set_option(p)
 
 
 def _add_safe_set_option(p):
-    p.add_argument("--safe-set", choices=SAFE_SETS, default="box",
-                   help="what the planner avoids: the paper's box (default), the hull polygon "
-                        "of the exact uncertain set, or the exact (non-convex) set")
+    summaries = "; ".join(f"{name}: {s.summary}" for name, s in SAFE_SETS.items())
+    p.add_argument("--safe-set", choices=tuple(SAFE_SETS), default="box",
+                   help=f"what the planner avoids (default box). {summaries}")
 
 
 def _parser():
@@ -91,7 +100,7 @@ def _parser():
     rb.add_argument("--runs", type=_positive_int, default=500, metavar="R",
                     help="simulation runs (default 500, as in the paper)")
     rb.add_argument("--perturbation", default="constant",
-                    choices=("constant", "iid", "smooth", "corners"),
+                    choices=PERTURBATIONS,
                     help="perturbation model (default constant)")
     rb.add_argument("--json", action="store_true", help="print one JSON object")
     fig = sub.add_parser("figures", help="regenerate the paper's figures")
@@ -107,10 +116,19 @@ def _scenario(args):
     return get_scenario(args.scenario, h=args.h, k=args.k, theta_bound=tb)
 
 
+def _plan_options(args, scenario):
+    """Keyword arguments of ``plan`` from the command line."""
+    from .paths import get_path
+
+    return dict(mode=args.mode, safe_set=args.safe_set, minimizer=args.minimizer,
+                path=get_path(args.path, scenario))
+
+
 def _plan(args):
     from .planner import plan
 
     scenario = _scenario(args)
+    options = _plan_options(args, scenario)
 
     def progress(res):
         if res.nit % PROGRESS_EVERY == 0:
@@ -118,18 +136,22 @@ def _plan(args):
                   flush=True)
 
     t0 = time.perf_counter()
-    res = plan(scenario, rng=args.seed, mode=args.mode, safe_set=args.safe_set,
-               callback=None if args.json else progress)
+    if not args.json and args.minimizer == "ga":
+        options["callback"] = progress
+    res = plan(scenario, rng=args.seed, **options)
     seconds = time.perf_counter() - t0
     if args.json:
         out = {
             "x": [float(v) for v in res.x],
             "fun": res.fun,
             "path_length": res.path_length,
+            "t_goal": res.t_goal,
             "collisions": int(res.collisions),
             "max_obstacle_function": res.max_obstacle_function,
             "certified": bool(res.certified),
             "safe_set": args.safe_set,
+            "path": args.path,
+            "minimizer": args.minimizer,
             "nit": int(res.nit),
             "nfev": int(res.nfev),
             "seconds": seconds,
@@ -152,20 +174,21 @@ def _robustness(args):
     from .robustness import nominal_scenario, robustness
 
     scenario = _scenario(args)
+    options = _plan_options(args, scenario)
+    path = options["path"]
     say = (lambda msg: None) if args.json else (lambda msg: print(msg, file=sys.stderr,
                                                                    flush=True))
     t0 = time.perf_counter()
     say(f"planning against the uncertain obstacles (safe set: {args.safe_set}) ...")
-    robust = plan(scenario, rng=args.seed, mode=args.mode, safe_set=args.safe_set)
+    robust = plan(scenario, rng=args.seed, **options)
     say("planning against the nominal obstacles (no uncertainty) ...")
-    nominal = plan(nominal_scenario(scenario), rng=args.seed, mode=args.mode,
-                   safe_set=args.safe_set)
+    nominal = plan(nominal_scenario(scenario), rng=args.seed, **options)
     say(f"{args.runs} runs with {args.perturbation} perturbations, both paths ...")
     # The same seed gives both paths the same perturbations.
     res = robustness(scenario, robust.x, runs=args.runs, perturbation=args.perturbation,
-                     rng=args.seed, keep_curves=False)
+                     rng=args.seed, keep_curves=False, path=path)
     nom = robustness(scenario, nominal.x, runs=args.runs, perturbation=args.perturbation,
-                     rng=args.seed, keep_curves=False)
+                     rng=args.seed, keep_curves=False, path=path)
     seconds = time.perf_counter() - t0
     if args.json:
         print(json.dumps({
@@ -178,6 +201,8 @@ def _robustness(args):
             "nominal_x": [float(v) for v in nominal.x],
             "certified": bool(robust.certified),
             "safe_set": args.safe_set,
+            "path": args.path,
+            "minimizer": args.minimizer,
             "perturbation": args.perturbation,
             "seconds": seconds,
         }))
@@ -201,7 +226,8 @@ def main(argv=None):
         if args.command == "robustness":
             return _robustness(args)
         if args.command == "figures":
-            from .figures import format_markdown, write_figures
+            from .viz.figures import write_figures
+            from .viz.tables import format_markdown
 
             try:
                 rows = write_figures(args.out, safe_set=args.safe_set,

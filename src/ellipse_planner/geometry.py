@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .checks import check_box_params, finite, nonneg
+
 __all__ = [
     "AreaEstimate",
     "Conservativeness",
@@ -43,25 +45,6 @@ __all__ = [
 ]
 
 HALF_PI = 0.5 * np.pi
-
-
-def _nonneg(name, value):
-    """Return ``value`` as a float array, refusing NaN and negative entries."""
-    arr = np.asarray(value, dtype=float)
-    if np.isnan(arr).any():
-        raise ValueError(f"{name} must not be NaN (got {value!r})")
-    if (arr < 0).any():
-        raise ValueError(f"{name} must be >= 0 (got {value!r})")
-    if np.isinf(arr).any():
-        raise ValueError(f"{name} must be finite (got {value!r})")
-    return arr
-
-
-def _finite(name, value):
-    arr = np.asarray(value, dtype=float)
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite (got {value!r})")
-    return arr
 
 
 def _scalar(arr):
@@ -92,10 +75,10 @@ def ellipse_extent(a, b, lo, hi):
     -------
     ndarray or float
     """
-    a = _nonneg("a", a)
-    b = _nonneg("b", b)
-    lo = _finite("lo", lo)
-    hi = _finite("hi", hi)
+    a = nonneg("a", a)
+    b = nonneg("b", b)
+    lo = finite("lo", lo)
+    hi = finite("hi", hi)
     if (hi < lo).any():
         raise ValueError("rotation interval needs lo <= hi")
     g2 = lambda phi: (a * np.cos(phi)) ** 2 + (b * np.sin(phi)) ** 2  # noqa: E731
@@ -106,17 +89,6 @@ def ellipse_extent(a, b, lo, hi):
     best = np.where(has_zero, np.maximum(best, a * a), best)
     best = np.where(has_half, np.maximum(best, b * b), best)
     return _scalar(np.sqrt(best))
-
-
-def _validate(a, b, theta, h, k, theta_bound):
-    return (
-        _nonneg("a", a),
-        _nonneg("b", b),
-        _finite("theta", theta),
-        _nonneg("h", h),
-        _nonneg("k", k),
-        _nonneg("theta_bound", theta_bound),
-    )
 
 
 def uncertain_box(a, b, theta, h, k, theta_bound):
@@ -177,7 +149,7 @@ def uncertain_box(a, b, theta, h, k, theta_bound):
     >>> print(f"{a_rb:.4f} {b_rb:.4f}")
     6.4142 3.9552
     """
-    a, b, theta, h, k, theta_bound = _validate(a, b, theta, h, k, theta_bound)
+    a, b, theta, h, k, theta_bound = check_box_params(a, b, theta, h, k, theta_bound)
     c, s = np.abs(np.cos(theta)), np.abs(np.sin(theta))
     a_rb = h * c + k * s + ellipse_extent(a, b, -theta_bound, theta_bound)
     b_rb = h * s + k * c + ellipse_extent(b, a, -theta_bound, theta_bound)
@@ -203,7 +175,7 @@ def world_aabb(a, b, theta, h, k, theta_bound):
     half_x, half_y : ndarray or float
         Half-widths along world x and y.
     """
-    a, b, theta, h, k, theta_bound = _validate(a, b, theta, h, k, theta_bound)
+    a, b, theta, h, k, theta_bound = check_box_params(a, b, theta, h, k, theta_bound)
     lo, hi = theta - theta_bound, theta + theta_bound
     half_x = h + ellipse_extent(a, b, lo, hi)
     half_y = k + ellipse_extent(b, a, lo, hi)
@@ -232,7 +204,7 @@ def _check_positive_axes(a, b):
 
 
 def _scalar_params(a, b, theta, h, k, theta_bound, *, array_theta=False):
-    vals = _validate(a, b, theta, h, k, theta_bound)
+    vals = check_box_params(a, b, theta, h, k, theta_bound)
     for name, v in zip(("a", "b", "theta", "h", "k", "theta_bound"), vals, strict=True):
         if v.ndim != 0 and not (array_theta and name == "theta"):
             raise ValueError(f"{name} must be a scalar for the exact uncertain set")
@@ -426,7 +398,7 @@ def in_uncertain_set(x, y, a, b, theta, h, k, theta_bound, *, rtol=1e-9):
     ndarray of bool
     """
     a, b, theta, h, k, tb = _scalar_params(a, b, theta, h, k, theta_bound, array_theta=True)
-    x, y, theta = np.broadcast_arrays(_finite("x", x), _finite("y", y), theta)
+    x, y, theta = np.broadcast_arrays(finite("x", x), finite("y", y), theta)
     r = np.hypot(x, y).ravel()
     psi = np.arctan2(y, x).ravel()
     low, high = _rho_max(psi, a, b, theta.ravel(), h, k, tb, rtol, threshold=r)
@@ -512,7 +484,7 @@ def sample_admissible(rng, size, h, k, theta_bound, *, corners=False):
     ``corners=True`` only its eight corners (the extremes), each with probability 1/8.
     """
     rng = np.random.default_rng(rng)
-    h, k, tb = _nonneg("h", h), _nonneg("k", k), _nonneg("theta_bound", theta_bound)
+    h, k, tb = nonneg("h", h), nonneg("k", k), nonneg("theta_bound", theta_bound)
     shape = (3,) + tuple(np.atleast_1d(size))
     u = rng.choice([-1.0, 1.0], size=shape) if corners else rng.uniform(-1.0, 1.0, size=shape)
     return u[0] * h, u[1] * k, u[2] * tb
@@ -631,7 +603,7 @@ def ellipse_signed_distance(px, py, a, b, theta=0.0, xc=0.0, yc=0.0):
     ndarray
         Signed distance [length].
     """
-    a, b = _nonneg("a", a), _nonneg("b", b)
+    a, b = nonneg("a", a), nonneg("b", b)
     if (a == 0).any() or (b == 0).any():
         raise ValueError("ellipse_signed_distance needs a > 0 and b > 0")
     dx, dy = np.asarray(px, dtype=float) - xc, np.asarray(py, dtype=float) - yc

@@ -34,8 +34,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .geometry import ellipse_signed_distance, in_uncertain_set
-from .objective import Objective
-from .path import SplinePath
+from .paths import resolve_path, time_grid
 
 __all__ = ["PERTURBATIONS", "RobustnessResult", "nominal_scenario", "robustness",
            "samples_in_uncertain_set", "scaled_scenario"]
@@ -136,8 +135,9 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     rng : int or numpy.random.Generator, optional
         The same seed gives the same perturbations (and results).
     dt : float
-        Sample step [s] on ``[0, t_goal]``.
-    path : SplinePath, optional
+        Sample step [s] on ``[0, horizon]`` (the path, then the wait at the goal).
+    path : PathFamily, optional
+        Path family (:mod:`ellipse_planner.paths`); default the paper's.
     keep_curves : bool, optional
         Keep every run's curve (``runs x T`` floats).  Default: only when that is at most
         2e7 values (160 MB), i.e. up to about 28,000 runs at the paper's grid.
@@ -150,15 +150,13 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         raise ValueError(f"runs must be an integer >= 1 (got {runs!r})")
     if perturbation not in PERTURBATIONS:
         raise ValueError(f"perturbation must be one of {PERTURBATIONS} (got {perturbation!r})")
-    if path is None:
-        path = SplinePath(start=scenario.start, goal=scenario.goal)
+    path = resolve_path(scenario, path)
     x = np.asarray(x, dtype=float)
     if x.shape != (path.n_free,) or not np.all(np.isfinite(x)):
         raise ValueError(f"x must be a finite path of shape ({path.n_free},) (got {x.shape})")
     runs = int(runs)
     rng = np.random.default_rng(rng)
-    obj = Objective(scenario, path, dt=dt)  # validates dt, gives the grid
-    t = obj.t
+    t = time_grid(scenario.horizon, dt)
     T = t.size
     pos = path.positions(x[None, :], t)[0]  # (T, 2)
     obs = scenario.obstacles
@@ -225,11 +223,10 @@ def samples_in_uncertain_set(scenario, x, *, dt=0.01, path=None):
     Returns
     -------
     int
-        Number of samples on the ``dt`` grid of ``[0, t_goal]``.
+        Number of samples on the ``dt`` grid of ``[0, horizon]``.
     """
-    if path is None:
-        path = SplinePath(start=scenario.start, goal=scenario.goal)
-    t = Objective(scenario, path, dt=dt).t
+    path = resolve_path(scenario, path)
+    t = time_grid(scenario.horizon, dt)
     pos = path.positions(np.asarray(x, dtype=float)[None, :], t)[0]
     hit = np.zeros(t.size, dtype=bool)
     for o in scenario.obstacles:

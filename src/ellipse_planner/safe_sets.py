@@ -61,44 +61,51 @@ rotating at the rate ``theta' <= omega`` (``|n_i'| <= omega``), the ellipse part
 does not depend on time, and ``h |cos x| + k |sin x|`` is Lipschitz in ``x`` with constant
 ``sqrt(h^2 + k^2)``.  A max or min of functions with one Lipschitz constant has that
 constant, so every safe set's clearance obeys the box's bound ``L``.
+
+One interface, one registry
+---------------------------
+Each set is a :class:`SafeSet`: its :meth:`~SafeSet.grid` precomputes a
+:class:`SafeSetGrid` of the obstacles on a time grid (the half-plane tables), its
+:meth:`~SafeSet.values` is the margin function, :meth:`~SafeSet.inside` the containment test
+the objective refines with, :meth:`~SafeSet.clearance` and :meth:`~SafeSet.lipschitz` what
+:func:`~ellipse_planner.certify.certify` needs, and :meth:`~SafeSet.radius` the radial
+function for areas and drawings.  :data:`SAFE_SETS` maps names to instances; the command
+line's choices, the notebook panels' options and the docs read it.  A new safe set is one
+subclass plus one :func:`register_safe_set`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .geometry import _nonneg, ellipse_extent, uncertain_box
+from .checks import check_count, nonneg
+from .geometry import ellipse_extent, uncertain_box
 
 __all__ = [
     "N_DIRECTIONS",
     "N_ROTATIONS",
     "SAFE_SETS",
-    "SafeSetTables",
-    "check_safe_set",
-    "polygon_values",
+    "BoxSet",
+    "ExactSet",
+    "HullSet",
+    "SafeSet",
+    "SafeSetGrid",
+    "get_safe_set",
+    "register_safe_set",
     "safe_set_area",
     "safe_set_radius",
     "safe_set_value",
 ]
 
-SAFE_SETS = ("box", "hull", "exact")
 N_DIRECTIONS = 32  # K: normals of the hull polygon (a multiple of 4, so the box's are among them)
 N_ROTATIONS = 8    # J: pieces of theta_U's interval for the "exact" set
 
 
-def check_safe_set(safe_set):
-    """``safe_set`` if it is one of :data:`SAFE_SETS`, else a ValueError naming them."""
-    if safe_set not in SAFE_SETS:
-        raise ValueError(f"safe_set must be one of {SAFE_SETS} (got {safe_set!r})")
-    return safe_set
-
-
 def _check_counts(n_directions, n_rotations):
-    if int(n_directions) != n_directions or n_directions < 4 or n_directions % 4:
+    n_directions = check_count("n_directions", n_directions, 4)
+    if n_directions % 4:
         raise ValueError(f"n_directions must be a multiple of 4, >= 4 (got {n_directions!r})")
-    if int(n_rotations) != n_rotations or n_rotations < 1:
-        raise ValueError(f"n_rotations must be an integer >= 1 (got {n_rotations!r})")
-    return int(n_directions), int(n_rotations)
+    return n_directions, check_count("n_rotations", n_rotations, 1)
 
 
 def _alphas(n_directions, with_box):
@@ -122,76 +129,292 @@ def _supports(a, b, theta, h, k, alpha, lo, hi):
     return ell + h * np.abs(np.cos(beta)) + k * np.abs(np.sin(beta))
 
 
-class SafeSetTables:
-    """Half-planes of one obstacle's safe set at times ``t`` (everything :func:`safe_set_value`
-    and the objective need).
+def _polygon_radius(rel, alpha, support):
+    """Radius of the centrally symmetric polygon ``{|n_i . p| <= H_i}`` in body directions."""
+    with np.errstate(divide="ignore"):
+        return (support / np.abs(np.cos(rel - alpha))).min(axis=-1)
 
-    Parameters
-    ----------
-    obstacle : Obstacle
-    t : array_like
-        Times [s], 1-d.
-    safe_set : {"box", "hull", "exact"}
-    n_directions, n_rotations : int
-        ``K`` and ``J`` (module docstring).
+
+class SafeSetGrid:
+    """Several obstacles' safe set on one time grid: what the objective and certify read.
+
+    Built by :meth:`SafeSet.grid`.  Points are tested in each obstacle's *body frame*
+    ``(u, v)``: centred on the nominal centre, rotated by the nominal rotation.
 
     Attributes
     ----------
-    xc, yc, theta, a_rb, b_rb : ndarray (T,)
-        Nominal centre, rotation and the paper's box half-widths.
-    cos_hull, sin_hull : ndarray (D,)
-        Body-frame normals of the hull's half-planes other than the box's.
-    h_hull : ndarray (T, D)
-        Their supports.
-    cos_exact, sin_exact : ndarray (K/2,)
-        Body-frame normals of the pieces' polygons (all of them, box's included).
-    h_exact : ndarray (T, J, K/2)
-        Supports of each rotation piece's polygon.
+    safe_set : SafeSet
+    t : ndarray (T,)
+        Times [s].
+    margin : float
+        Growth of the set [length] (already added to every support below).
+    xc, yc, theta, cos, sin : ndarray (O, T)
+        Nominal centres [length] and rotations [rad] (and their cosine and sine).
+    half_u, half_v : ndarray (O, T)
+        Half-widths [length] of a body-frame rectangle containing the grown set (for the
+        box, the box itself): the objective's broad phase and first test.
+    tables : dict
+        Whatever else the safe set keeps (arrays with leading axes ``(O, T)``).
     """
 
-    def __init__(self, obstacle, t, safe_set="box", *, n_directions=N_DIRECTIONS,
-                 n_rotations=N_ROTATIONS):
-        self.safe_set = check_safe_set(safe_set)
-        n_directions, n_rotations = _check_counts(n_directions, n_rotations)
-        t = np.asarray(t, dtype=float)
+    def __init__(self, safe_set, obstacles, t, margin):
+        self.safe_set, self.margin = safe_set, float(margin)
+        self.t = t = np.asarray(t, dtype=float)
+        shape = (len(obstacles), t.size)
+        self.xc, self.yc, self.theta, self.half_u, self.half_v = (np.empty(shape)
+                                                                  for _ in range(5))
+        for i, o in enumerate(obstacles):
+            xc, yc, th, a_out, b_out = safe_set.frame(o, t)
+            self.xc[i], self.yc[i], self.theta[i] = xc, yc, th
+            self.half_u[i], self.half_v[i] = a_out + self.margin, b_out + self.margin
+        self.cos, self.sin = np.cos(self.theta), np.sin(self.theta)
+        self.tables = {}
+
+    def body(self, px, py, o, ti):
+        """Body-frame coordinates ``(u, v)`` of world points of obstacles ``o`` at ``t[ti]``."""
+        dx, dy = px - self.xc[o, ti], py - self.yc[o, ti]
+        c, s = self.cos[o, ti], self.sin[o, ti]
+        return dx * c + dy * s, dy * c - dx * s
+
+    def values(self, u, v, o, ti):
+        """Margin function (positive inside) at body-frame points of obstacles ``o`` at
+        ``t[ti]`` (index arrays broadcasting with ``u`` and ``v``)."""
+        return self.safe_set.values(self, u, v, o, ti)
+
+
+class SafeSet:
+    """Interface of a safe set: a region around each obstacle that contains every admissible
+    ellipse, for the objective (sampled), certify (continuous time) and the figures.
+
+    A safe set is a subclass with a ``name`` and a ``summary`` that implements
+    :meth:`values` (and, if it needs more than the paper's box, :meth:`prepare` and
+    :meth:`radius`), registered with :func:`register_safe_set`.  Containment of the exact
+    uncertain set is the subclass's promise; the registry's property tests check it for
+    every registered set.
+
+    The defaults describe the paper's box: :meth:`frame` is the box's centre, rotation and
+    half-widths, :meth:`lipschitz` the box's bound from :mod:`ellipse_planner.certify`.
+    """
+
+    name = None
+    summary = ""
+    #: False when the set *is* the rectangle of :meth:`frame`: the objective then skips
+    #: :meth:`inside` after its rectangle test.
+    refines = True
+
+    def frame(self, obstacle, t):
+        """``(xc, yc, theta, half_u, half_v)`` at times ``t``: the nominal centre and rotation,
+        and a body-frame rectangle containing the set (default: the paper's box)."""
+        return obstacle.box(t)
+
+    def grid(self, obstacles, t, margin=0.0):
+        """:class:`SafeSetGrid` of ``obstacles`` at times ``t``, grown by ``margin`` [length]."""
+        grid = SafeSetGrid(self, obstacles, t, float(nonneg("margin", margin)))
+        self.prepare(grid, obstacles)
+        return grid
+
+    def prepare(self, grid, obstacles):
+        """Fill ``grid.tables`` with what :meth:`values` needs (default: nothing)."""
+
+    def values(self, grid, u, v, o, ti):
+        """Margin function at body-frame points: positive inside, in length units."""
+        raise NotImplementedError
+
+    def inside(self, grid, u, v, o, ti):
+        """Inside the set, for points already inside the rectangle of :meth:`frame`."""
+        return self.values(grid, u, v, o, ti) > 0
+
+    def clearance(self, obstacle, p, t, margin=0.0):
+        """Clearance (minus the margin function, positive outside) of points ``p`` ``(n, 2)``
+        at times ``t`` ``(n,)``, and their distance to the nominal centre."""
+        grid = self.grid([obstacle], t, margin)
+        idx = np.arange(np.size(t))
+        u, v = grid.body(p[:, 0], p[:, 1], 0, idx)
+        return -grid.values(u, v, 0, idx), np.hypot(p[:, 0] - grid.xc[0], p[:, 1] - grid.yc[0])
+
+    def lipschitz(self, obstacle, v_rel, radius):
+        """Bound on ``|d clearance / dt|`` given the relative speed ``v_rel`` [length/s] and a
+        bound ``radius`` on the distance to the nominal centre [length].
+
+        ``v_rel + (radius + sqrt(h^2 + k^2)) omega`` (:mod:`ellipse_planner.certify`): valid
+        for every set whose clearance is a max or min of terms ``|n . (p - c)| - H`` with
+        unit normals ``n`` rotating with the obstacle and supports ``H`` that change at most
+        ``sqrt(h^2 + k^2) omega``.  A set built otherwise must override it.
+        """
+        return v_rel + (radius + np.hypot(obstacle.h, obstacle.k)) * obstacle.theta.speed_bound()
+
+    def radius(self, psi, a, b, theta, h, k, theta_bound):
+        """Radial function: distance from the nominal centre to the boundary in world
+        directions ``psi`` [rad] (scalar parameters; for areas and drawings)."""
+        raise NotImplementedError
+
+    def __repr__(self):
+        return f"<safe set {self.name!r}: {self.summary}>"
+
+
+class BoxSet(SafeSet):
+    """The paper's rectangle (§3.1, :func:`~ellipse_planner.geometry.uncertain_box`)."""
+
+    name = "box"
+    summary = "the paper's box (§3.1)"
+    refines = False
+
+    def values(self, grid, u, v, o, ti):
+        return np.minimum(grid.half_u[o, ti] - np.abs(u), grid.half_v[o, ti] - np.abs(v))
+
+    def inside(self, grid, u, v, o, ti):
+        return (np.abs(u) < grid.half_u[o, ti]) & (np.abs(v) < grid.half_v[o, ti])
+
+    def clearance(self, obstacle, p, t, margin=0.0):
+        # The paper's box in the form certify has always used (bit for bit).
         xc, yc, th, a_rb, b_rb = obstacle.box(t)
-        shape = np.shape(t)
-        self.xc, self.yc, self.theta = xc, yc, th
-        self.a_rb, self.b_rb = np.broadcast_to(a_rb, shape), np.broadcast_to(b_rb, shape)
-        a, b, h, k, tb = obstacle.a, obstacle.b, obstacle.h, obstacle.k, obstacle.theta_bound
-        self.cos_hull = self.sin_hull = self.h_hull = None
-        self.cos_exact = self.sin_exact = self.h_exact = None
-        if safe_set in ("hull", "exact"):
-            al = _alphas(n_directions, with_box=False)
-            self.cos_hull, self.sin_hull = np.cos(al), np.sin(al)
-            self.h_hull = _supports(a, b, th, h, k, al, -tb, tb)
-        if safe_set == "exact":
-            al = _alphas(n_directions, with_box=True)
-            self.cos_exact, self.sin_exact = np.cos(al), np.sin(al)
-            edges = np.linspace(-tb, tb, n_rotations + 1)
-            self.h_exact = _supports(a, b, th, h, k, al[None, :], edges[:-1, None],
-                                     edges[1:, None])  # (T, J, K/2)
+        dx, dy = p[:, 0] - xc, p[:, 1] - yc
+        c, s = np.cos(th), np.sin(th)
+        u, v = dx * c + dy * s, dy * c - dx * s
+        g = np.maximum(np.abs(u) - a_rb - margin, np.abs(v) - b_rb - margin)
+        return g, np.hypot(dx, dy)
+
+    def radius(self, psi, a, b, theta, h, k, theta_bound):
+        a_rb, b_rb = uncertain_box(a, b, theta, h, k, theta_bound)
+        rel = np.asarray(psi, dtype=float)[..., None] - theta
+        return _polygon_radius(rel, np.array([0.0, 0.5 * np.pi]), np.array([a_rb, b_rb]))
 
 
-def polygon_values(u, v, tables, margin=0.0, index=None):
-    """Margin function (positive inside) at body-frame points ``(u, v)`` of shape ``(..., T)``.
+class HullSet(BoxSet):
+    """Polygon circumscribing the convex hull of the exact set (module docstring)."""
 
-    ``index`` optionally selects the time samples the last axis of ``u`` refers to (for
-    gathered samples: ``u`` then has the same shape as ``index``).  The box part is the
-    paper's formula, so for ``"box"`` this is exactly the objective's obstacle value.
+    name = "hull"
+    summary = "polygon circumscribing the hull of the exact uncertain set"
+    refines = True
+
+    def __init__(self, n_directions=N_DIRECTIONS):
+        self.n_directions, _ = _check_counts(n_directions, 1)
+
+    def prepare(self, grid, obstacles):
+        al = _alphas(self.n_directions, with_box=False)
+        grid.tables["cos_hull"], grid.tables["sin_hull"] = np.cos(al), np.sin(al)
+        supports = np.empty(grid.theta.shape + al.shape)  # (O, T, D)
+        for i, ob in enumerate(obstacles):
+            supports[i] = _supports(ob.a, ob.b, grid.theta[i], ob.h, ob.k, al,
+                                    -ob.theta_bound, ob.theta_bound)
+        grid.tables["supports_hull"] = supports + grid.margin
+
+    def _hull_slack(self, grid, u, v, o, ti):
+        tb = grid.tables
+        proj = np.abs(u[..., None] * tb["cos_hull"] + v[..., None] * tb["sin_hull"])
+        return tb["supports_hull"][o, ti] - proj  # (..., D)
+
+    def values(self, grid, u, v, o, ti):
+        box = BoxSet.values(self, grid, u, v, o, ti)
+        return np.minimum(box, self._hull_slack(grid, u, v, o, ti).min(axis=-1))
+
+    def inside(self, grid, u, v, o, ti):
+        return (self._hull_slack(grid, u, v, o, ti) > 0).all(axis=-1)
+
+    def clearance(self, obstacle, p, t, margin=0.0):
+        return SafeSet.clearance(self, obstacle, p, t, margin)
+
+    def radius(self, psi, a, b, theta, h, k, theta_bound):
+        rho = BoxSet.radius(self, psi, a, b, theta, h, k, theta_bound)
+        rel = np.asarray(psi, dtype=float)[..., None] - theta
+        al = _alphas(self.n_directions, with_box=False)
+        hull = _supports(a, b, theta, h, k, al, -theta_bound, theta_bound)
+        return np.minimum(rho, _polygon_radius(rel, al, hull))
+
+
+class ExactSet(HullSet):
+    """The non-convex exact set to within polygons: the union of the rotation pieces'
+    polygons, cut by the hull (module docstring)."""
+
+    name = "exact"
+    summary = "union of the rotation pieces' polygons (the exact uncertain set, nearly)"
+
+    def __init__(self, n_directions=N_DIRECTIONS, n_rotations=N_ROTATIONS):
+        self.n_directions, self.n_rotations = _check_counts(n_directions, n_rotations)
+
+    def prepare(self, grid, obstacles):
+        super().prepare(grid, obstacles)
+        al = _alphas(self.n_directions, with_box=True)
+        grid.tables["cos_exact"], grid.tables["sin_exact"] = np.cos(al), np.sin(al)
+        supports = np.empty(grid.theta.shape + (self.n_rotations, al.size))  # (O, T, J, K/2)
+        for i, ob in enumerate(obstacles):
+            edges = np.linspace(-ob.theta_bound, ob.theta_bound, self.n_rotations + 1)
+            supports[i] = _supports(ob.a, ob.b, grid.theta[i], ob.h, ob.k, al[None, :],
+                                    edges[:-1, None], edges[1:, None])
+        grid.tables["supports_exact"] = supports + grid.margin
+
+    def _pieces(self, grid, u, v, o, ti):
+        tb = grid.tables
+        proj = np.abs(u[..., None] * tb["cos_exact"] + v[..., None] * tb["sin_exact"])
+        return (tb["supports_exact"][o, ti] - proj[..., None, :]).min(axis=-1).max(axis=-1)
+
+    def values(self, grid, u, v, o, ti):
+        return np.minimum(super().values(grid, u, v, o, ti), self._pieces(grid, u, v, o, ti))
+
+    def inside(self, grid, u, v, o, ti):
+        ok = super().inside(grid, u, v, o, ti)
+        if ok.any():
+            idx = np.nonzero(ok)
+            o_b, ti_b = np.broadcast_arrays(o, ti, u)[:2]
+            ok[idx] = self._pieces(grid, u[idx], v[idx], o_b[idx], ti_b[idx]) > 0
+        return ok
+
+    def radius(self, psi, a, b, theta, h, k, theta_bound):
+        rho = super().radius(psi, a, b, theta, h, k, theta_bound)
+        rel = np.asarray(psi, dtype=float)[..., None] - theta
+        al = _alphas(self.n_directions, with_box=True)
+        edges = np.linspace(-theta_bound, theta_bound, self.n_rotations + 1)
+        pieces = np.stack([_polygon_radius(rel, al, _supports(a, b, theta, h, k, al, lo, hi))
+                           for lo, hi in zip(edges[:-1], edges[1:], strict=True)])
+        return np.minimum(rho, pieces.max(axis=0))
+
+
+#: The registered safe sets, by name (the CLI's ``--safe-set`` choices, the widgets'
+#: options and the docs read it).  Iterating gives the names.
+SAFE_SETS = {}
+
+
+def register_safe_set(safe_set):
+    """Register a :class:`SafeSet` instance under its ``name`` and return it.
+
+    A class is instantiated with no arguments.  The name must not be taken.
     """
-    sel = slice(None) if index is None else index
-    val = np.minimum(tables.a_rb[sel] + margin - np.abs(u), tables.b_rb[sel] + margin - np.abs(v))
-    if tables.safe_set == "box":
-        return val
-    uu, vv = u[..., None], v[..., None]
-    proj = np.abs(uu * tables.cos_hull + vv * tables.sin_hull)
-    val = np.minimum(val, (tables.h_hull[sel] + margin - proj).min(axis=-1))
-    if tables.safe_set == "exact":
-        proj = np.abs(uu * tables.cos_exact + vv * tables.sin_exact)[..., None, :]
-        pieces = (tables.h_exact[sel] + margin - proj).min(axis=-1).max(axis=-1)
-        val = np.minimum(val, pieces)
-    return val
+    if isinstance(safe_set, type):
+        safe_set = safe_set()
+    if not isinstance(safe_set, SafeSet):
+        raise TypeError(f"safe_set must be a SafeSet (got {type(safe_set).__name__})")
+    if not isinstance(safe_set.name, str) or not safe_set.name:
+        raise ValueError(f"a safe set needs a non-empty string name (got {safe_set.name!r})")
+    if safe_set.name in SAFE_SETS:
+        raise ValueError(f"safe set {safe_set.name!r} is already registered")
+    SAFE_SETS[safe_set.name] = safe_set
+    return safe_set
+
+
+def get_safe_set(safe_set):
+    """The :class:`SafeSet` for a registered name (or an instance, returned as it is)."""
+    if isinstance(safe_set, SafeSet):
+        return safe_set
+    if isinstance(safe_set, str) and safe_set in SAFE_SETS:
+        return SAFE_SETS[safe_set]
+    raise ValueError(f"safe_set must be one of {tuple(SAFE_SETS)} (got {safe_set!r})")
+
+
+for _cls in (BoxSet, HullSet, ExactSet):
+    register_safe_set(_cls)
+
+
+def _resolve(safe_set, n_directions, n_rotations):
+    """The registered set, or a hull/exact built with non-default counts."""
+    s = get_safe_set(safe_set)
+    n_directions, n_rotations = _check_counts(n_directions, n_rotations)
+    if (n_directions, n_rotations) == (N_DIRECTIONS, N_ROTATIONS):
+        return s
+    if type(s) is HullSet:
+        return HullSet(n_directions)
+    if type(s) is ExactSet:
+        return ExactSet(n_directions, n_rotations)
+    return s
 
 
 def safe_set_value(obstacle, px, py, t, safe_set="box", *, margin=0.0,
@@ -202,13 +425,12 @@ def safe_set_value(obstacle, px, py, t, safe_set="box", *, margin=0.0,
     units: the obstacle function's convention.  For ``"box"`` this is the paper's
     ``min(a_rb - |u|, b_rb - |v|)``.
     """
-    margin = float(_nonneg("margin", margin))
-    tables = SafeSetTables(obstacle, t, safe_set, n_directions=n_directions,
-                           n_rotations=n_rotations)
-    dx, dy = np.asarray(px, dtype=float) - tables.xc, np.asarray(py, dtype=float) - tables.yc
-    c, s = np.cos(tables.theta), np.sin(tables.theta)
-    u, v = dx * c + dy * s, dy * c - dx * s
-    return polygon_values(u, v, tables, margin)
+    s = _resolve(safe_set, n_directions, n_rotations)
+    t = np.asarray(t, dtype=float)
+    grid = s.grid([obstacle], t.ravel(), margin)
+    ti = np.arange(t.size).reshape(t.shape)
+    u, v = grid.body(np.asarray(px, dtype=float), np.asarray(py, dtype=float), 0, ti)
+    return grid.values(u, v, 0, ti)
 
 
 def safe_set_radius(psi, a, b, theta, h, k, theta_bound, safe_set="box", *,
@@ -216,35 +438,14 @@ def safe_set_radius(psi, a, b, theta, h, k, theta_bound, safe_set="box", *,
     """Radial function of a safe set (scalar parameters): distance from the nominal centre to
     its boundary in world directions ``psi`` [rad].
 
-    Every safe set is star-shaped about the centre (each polygon contains it), so this
+    Every safe set here is star-shaped about the centre (each polygon contains it), so this
     describes it exactly: for a centrally symmetric polygon ``{|n_i . p| <= H_i}`` the radius
     is ``min_i H_i / |n_i . (cos psi, sin psi)|``, and a union takes the maximum.
     """
-    check_safe_set(safe_set)
-    n_directions, n_rotations = _check_counts(n_directions, n_rotations)
-    a, b, h, k, tb = (float(_nonneg(n, v)) for n, v in
+    s = _resolve(safe_set, n_directions, n_rotations)
+    a, b, h, k, tb = (float(nonneg(n, v)) for n, v in
                       (("a", a), ("b", b), ("h", h), ("k", k), ("theta_bound", theta_bound)))
-    theta = float(theta)
-    psi = np.asarray(psi, dtype=float)
-    rel = psi[..., None] - theta  # direction in the body frame
-
-    def polygon(alpha, H):
-        with np.errstate(divide="ignore"):
-            return (H / np.abs(np.cos(rel - alpha))).min(axis=-1)
-
-    a_rb, b_rb = uncertain_box(a, b, theta, h, k, tb)
-    rho = polygon(np.array([0.0, 0.5 * np.pi]), np.array([a_rb, b_rb]))
-    if safe_set == "box":
-        return rho
-    al = _alphas(n_directions, with_box=False)
-    rho = np.minimum(rho, polygon(al, _supports(a, b, theta, h, k, al, -tb, tb)))
-    if safe_set == "exact":
-        al = _alphas(n_directions, with_box=True)
-        edges = np.linspace(-tb, tb, n_rotations + 1)
-        pieces = np.stack([polygon(al, _supports(a, b, theta, h, k, al, lo, hi))
-                           for lo, hi in zip(edges[:-1], edges[1:], strict=True)])
-        rho = np.minimum(rho, pieces.max(axis=0))
-    return rho
+    return s.radius(psi, a, b, float(theta), h, k, tb)
 
 
 def safe_set_area(a, b, theta, h, k, theta_bound, safe_set="box", *, n_psi=4096, **counts):
@@ -254,9 +455,10 @@ def safe_set_area(a, b, theta, h, k, theta_bound, safe_set="box", *, n_psi=4096,
     on ``n_psi`` directions is accurate to about 1e-6 relative at the default (tested against
     the shoelace formula for the hull).
     """
-    if check_safe_set(safe_set) == "box":
+    if get_safe_set(safe_set).name == "box" and not counts:
         a_rb, b_rb = uncertain_box(a, b, theta, h, k, theta_bound)
         return float(4.0 * a_rb * b_rb)
-    psi = np.arange(int(n_psi)) * (2.0 * np.pi / int(n_psi))
+    n_psi = check_count("n_psi", n_psi, 8)
+    psi = np.arange(n_psi) * (2.0 * np.pi / n_psi)
     rho = safe_set_radius(psi, a, b, theta, h, k, theta_bound, safe_set, **counts)
-    return float(0.5 * (2.0 * np.pi / int(n_psi)) * np.sum(rho * rho))
+    return float(0.5 * (2.0 * np.pi / n_psi) * np.sum(rho * rho))

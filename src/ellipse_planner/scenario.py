@@ -95,7 +95,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .geometry import _nonneg, uncertain_box
+from .checks import nonneg
+from .geometry import uncertain_box
 
 __all__ = [
     "Obstacle",
@@ -211,7 +212,7 @@ class Obstacle:
 
     def __post_init__(self):
         for attr in ("a", "b", "h", "k", "theta_bound"):
-            _nonneg(f"{self.name}.{attr}", getattr(self, attr))
+            nonneg(f"{self.name}.{attr}", getattr(self, attr))
 
     def nominal(self, t):
         """Nominal centre and rotation at times ``t``: three arrays shaped like ``t``."""
@@ -253,7 +254,7 @@ def _uncertainty_arg(name, value):
     arr = np.asarray(value)
     if arr.ndim != 0 or arr.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be a real number (got {value!r})")
-    return float(_nonneg(name, arr))
+    return float(nonneg(name, arr))
 
 
 def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):

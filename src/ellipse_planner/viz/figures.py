@@ -1,5 +1,8 @@
 """One function per figure; the CLI (``python -m ellipse_planner figures``) and the notebooks
-call the same functions.  Each takes ``ax=None`` and returns the Axes it drew on."""
+call the same functions.  Each takes ``ax=None`` and returns the Axes it drew on.
+
+Every function that draws a path takes ``path=None`` (a path family, default the paper's for
+the scenario, :func:`~ellipse_planner.paths.resolve_path`)."""
 
 from __future__ import annotations
 
@@ -7,13 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import (
+from ..geometry import (
     ellipse_points,
     sample_admissible,
     uncertain_box,
     uncertain_set_radius,
     world_aabb,
 )
+from ..paths import resolve_path
+from .tables import format_markdown
 
 __all__ = [
     "FIGURE1",
@@ -32,6 +37,9 @@ __all__ = [
 #: The paper's Figure 1 case (§3.1): (a, b) = (5, 2), theta = 135 deg, (h, k, Theta) =
 #: (0.5, 1.5, 20 deg).
 FIGURE1 = dict(a=5.0, b=2.0, theta=np.deg2rad(135.0), h=0.5, k=1.5, theta_bound=np.deg2rad(20.0))
+
+#: Points along a path [0, t_goal] when one is drawn as a curve.
+CURVE_SAMPLES = 701
 
 
 def _axes(ax):
@@ -125,7 +133,7 @@ def plot_bounding_box(
     return ax
 
 
-def plot_obstacle_function(scenario, x, *, dt=0.01, ax=None, label="planned path"):
+def plot_obstacle_function(scenario, x, *, dt=0.01, ax=None, label="planned path", path=None):
     """The paper's Figure 2: the obstacle function along a path over time, maximum marked.
 
     Parameters
@@ -140,10 +148,10 @@ def plot_obstacle_function(scenario, x, *, dt=0.01, ax=None, label="planned path
     -------
     matplotlib.axes.Axes
     """
-    from .objective import Objective
+    from ..objective import Objective
 
     ax = _axes(ax) if ax is not None else _axes_wide()
-    obj = Objective(scenario, dt=dt)
+    obj = Objective(scenario, path, dt=dt)
     f = obj.obstacle_function(np.asarray(x, dtype=float)[None, :])[0]
     i = int(np.argmax(f))
     ax.plot(obj.t, f, color="tab:blue", lw=1.5, label=label)
@@ -166,7 +174,8 @@ def _axes_wide():
     return ax
 
 
-def plot_path(scenario, x, *, times=(0.0, 1.5, 3.0, 4.5, 6.0), ax=None, show_ellipses=True):
+def plot_path(scenario, x, *, times=(0.0, 1.5, 3.0, 4.5, 6.0), ax=None, show_ellipses=True,
+              path=None):
     """The path with the obstacles' boxes (and nominal ellipses) at several times.
 
     The path is coloured by time; each obstacle is drawn at ``times`` [s] in the same
@@ -179,11 +188,9 @@ def plot_path(scenario, x, *, times=(0.0, 1.5, 3.0, 4.5, 6.0), ax=None, show_ell
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
 
-    from .path import SplinePath
-
     ax = _axes(ax)
-    path = SplinePath(start=scenario.start, goal=scenario.goal)
-    t = np.linspace(0.0, path.t_goal, 701)
+    path = resolve_path(scenario, path)
+    t = np.linspace(0.0, path.t_goal, CURVE_SAMPLES)
     pts = path.positions(np.asarray(x, dtype=float)[None, :], t)[0]
     norm = plt.Normalize(0.0, path.t_goal)
     cmap = plt.get_cmap("viridis")
@@ -266,7 +273,7 @@ def plot_monte_carlo(result, *, ax=None, title=None, max_curves=500, label="runs
     return ax
 
 
-def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80):
+def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80, path=None):
     """GIF of the robot, the nominal and one perturbed set of ellipses, and the boxes moving.
 
     Written with matplotlib's ``PillowWriter``; ``duration`` [s] of simulated time defaults
@@ -275,14 +282,11 @@ def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80)
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    from .geometry import sample_admissible
-    from .path import SplinePath
-
-    path = SplinePath(start=scenario.start, goal=scenario.goal)
+    path = resolve_path(scenario, path)
     x = np.asarray(x, dtype=float)
     duration = path.t_goal if duration is None else float(duration)
     times = np.linspace(0.0, duration, int(round(duration * fps)) + 1)
-    trail = path.positions(x[None], np.linspace(0, path.t_goal, 701))[0]
+    trail = path.positions(x[None], np.linspace(0, path.t_goal, CURVE_SAMPLES))[0]
     robot = path.positions(x[None], times)[0]
     gen = np.random.default_rng(rng)
     offsets = [sample_admissible(gen, 1, o.h, o.k, o.theta_bound) for o in scenario.obstacles]
@@ -319,7 +323,7 @@ def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80)
 
 
 def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, axes=None,
-                    show_exact=True):
+                    show_exact=True, path=None):
     """The paths planned against each safe set, side by side with those safe sets.
 
     One panel per entry of ``paths`` (a dict ``safe_set -> x``, e.g. ``{"box": ...,
@@ -334,17 +338,16 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
     """
     import matplotlib.pyplot as plt
 
-    from .objective import Objective
-    from .path import SplinePath
-    from .safe_sets import safe_set_radius
+    from ..objective import Objective
+    from ..safe_sets import safe_set_radius
 
     if axes is None:
         _, axes = plt.subplots(1, len(paths), figsize=(5.2 * len(paths), 5.4), squeeze=False)
     axes = np.ravel(axes)
     if axes.size != len(paths):
         raise ValueError(f"axes must hold {len(paths)} Axes (got {axes.size})")
-    path = SplinePath(start=scenario.start, goal=scenario.goal)
-    t_line = np.linspace(0.0, path.t_goal, 701)
+    path = resolve_path(scenario, path)
+    t_line = np.linspace(0.0, path.t_goal, CURVE_SAMPLES)
     times = np.asarray(times, dtype=float)
     cmap = plt.get_cmap("viridis")
     norm = plt.Normalize(0.0, path.t_goal)
@@ -366,7 +369,7 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
                             alpha=0.3, lw=0)
             ax.plot(*rk, "o", color=col, ms=6, mec="k")
         ax.scatter(pts[:, 0], pts[:, 1], c=t_line, cmap=cmap, norm=norm, s=2, zorder=3)
-        rep = Objective(scenario, safe_set=name).report(x)
+        rep = Objective(scenario, path, safe_set=name).report(x)
         ax.plot(*scenario.start, "ks", ms=7)
         ax.plot(*scenario.goal, "k*", ms=11)
         _frame_domain(ax, scenario)
@@ -402,13 +405,6 @@ def reproduction_table(planned, robust_study, nominal_study=None):
     return rows
 
 
-def format_markdown(rows, header=("quantity", "paper", "ours")):
-    """A markdown table of ``rows``."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box"):
     """Regenerate every figure into ``out`` (created if missing) and return the reproduction
     table (:func:`reproduction_table` rows); progress goes to ``log``, one line per figure.
@@ -420,12 +416,12 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     """
     import matplotlib.pyplot as plt
 
-    from .planner import plan
-    from .robustness import nominal_scenario, robustness
-    from .safe_sets import SAFE_SETS, check_safe_set
-    from .scenario import paper_scenario
+    from ..planner import plan
+    from ..robustness import nominal_scenario, robustness
+    from ..safe_sets import SAFE_SETS, get_safe_set
+    from ..scenario import paper_scenario
 
-    check_safe_set(safe_set)
+    safe_set = get_safe_set(safe_set).name
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scenario = paper_scenario()

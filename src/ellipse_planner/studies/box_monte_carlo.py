@@ -1,4 +1,13 @@
-"""Monte-Carlo validation of the paper's bounding box (§3.1) against random admissible ellipses."""
+"""Notebook 02's studies of the paper's box (§3.1): a Monte Carlo against random admissible
+ellipses, tightness, and over-coverage of the exact uncertain set.
+
+* :func:`box_monte_carlo` samples admissible ellipses and checks that the box contains them.
+* :func:`box_study` runs that check and the conservativeness of one configuration.
+* :func:`conservativeness_over_time` gives box / exact and AABB / exact area ratios of one
+  obstacle along its nominal trajectory (paper §4.1 obstacles).
+
+Units: lengths in the caller's unit, angles [rad], times [s].
+"""
 
 from __future__ import annotations
 
@@ -6,9 +15,22 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .geometry import _nonneg, sample_admissible, uncertain_box
+from ..checks import nonneg
+from ..geometry import (
+    Conservativeness,
+    conservativeness,
+    sample_admissible,
+    uncertain_box,
+)
 
-__all__ = ["BoxCheck", "box_monte_carlo"]
+__all__ = [
+    "BoxCheck",
+    "BoxStudy",
+    "ConservativenessSeries",
+    "box_monte_carlo",
+    "box_study",
+    "conservativeness_over_time",
+]
 
 
 class BoxCheck(NamedTuple):
@@ -72,13 +94,13 @@ def box_monte_carlo(a, b, theta, h, k, theta_bound, *, n=100_000, rng=None,
         raise ValueError(f"n must be >= 1 (got {n!r})")
     if not 0.0 <= corner_fraction <= 1.0:
         raise ValueError(f"corner_fraction must be in [0, 1] (got {corner_fraction!r})")
-    a, b, h, k, tb = (float(_nonneg(nm, v)) for nm, v in
+    a, b, h, k, tb = (float(nonneg(nm, v)) for nm, v in
                       zip("a b h k theta_bound".split(), (a, b, h, k, theta_bound), strict=True))
     theta = float(theta)
     rng = np.random.default_rng(rng)
     if box is None:
         box = uncertain_box(a, b, theta, h, k, tb)
-    a_rb, b_rb = (float(_nonneg(nm, v)) for nm, v in zip(("box[0]", "box[1]"), box, strict=True))
+    a_rb, b_rb = (float(nonneg(nm, v)) for nm, v in zip(("box[0]", "box[1]"), box, strict=True))
     c, s = np.cos(theta), np.sin(theta)
     p = np.linspace(-np.pi, np.pi, int(n_points), endpoint=False)
     violations, best_u, best_v = 0, -1.0, -1.0
@@ -117,3 +139,65 @@ def box_monte_carlo(a, b, theta, h, k, theta_bound, *, n=100_000, rng=None,
         v_ratio=_ratio(best_v, b_rb),
         worst_u=worst_u, worst_v=worst_v,
     )
+
+
+
+class BoxStudy(NamedTuple):
+    """One configuration of :func:`box_study`: its parameters, Monte Carlo check and areas."""
+
+    name: str
+    a: float
+    b: float
+    theta: float
+    h: float
+    k: float
+    theta_bound: float
+    seed: int
+    check: BoxCheck
+    cons: Conservativeness
+
+
+def box_study(name, a, b, theta, h, k, theta_bound, *, n=100_000, seed=0, corner_fraction=0.5,
+              n_psi=1024, rtol=1e-4):
+    """Monte Carlo containment/tightness check and conservativeness of one configuration.
+
+    ``n_psi``/``rtol`` go to the exact-area computation (the defaults give the area ratios to
+    about 1e-4 relative in ~30 ms).
+    """
+    check = box_monte_carlo(a, b, theta, h, k, theta_bound, n=n, rng=seed,
+                            corner_fraction=corner_fraction)
+    cons = conservativeness(a, b, theta, h, k, theta_bound, n_psi=n_psi, rtol=rtol)
+    return BoxStudy(str(name), float(a), float(b), float(theta), float(h), float(k),
+                    float(theta_bound), int(seed), check, cons)
+
+
+class ConservativenessSeries(NamedTuple):
+    """Areas and ratios of one obstacle at times ``t`` (arrays shaped like ``t``)."""
+
+    t: np.ndarray
+    box_area: np.ndarray
+    aabb_area: np.ndarray
+    exact_area: np.ndarray
+    box_ratio: np.ndarray
+    aabb_ratio: np.ndarray
+
+
+def conservativeness_over_time(obstacle, t, *, n_psi=1024, rtol=1e-4):
+    """Box / exact and world-AABB / exact area ratios of an obstacle along its trajectory.
+
+    Only the nominal rotation changes the ratios (size and uncertainty are fixed, the centre
+    does not matter).  The exact area is a scalar computation, so this loops over ``t``;
+    about 30 ms per sample with the defaults.
+
+    Returns
+    -------
+    ConservativenessSeries
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    _, _, theta = obstacle.nominal(t)
+    rows = np.array([
+        conservativeness(obstacle.a, obstacle.b, th, obstacle.h, obstacle.k,
+                         obstacle.theta_bound, n_psi=n_psi, rtol=rtol)
+        for th in theta.ravel()
+    ]).reshape(t.shape + (5,))
+    return ConservativenessSeries(t, *np.moveaxis(rows, -1, 0))

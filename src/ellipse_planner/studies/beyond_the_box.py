@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import uncertain_set_area
-from .robustness import scaled_scenario
-from .safe_sets import SAFE_SETS, check_safe_set, safe_set_area
-from .tuning import run_seeds
+from ..geometry import uncertain_set_area
+from ..robustness import scaled_scenario
+from ..safe_sets import SAFE_SETS, get_safe_set, safe_set_area
+from .ga_tuning import run_seeds
 
 __all__ = ["area_over_time", "safe_set_study", "study_table", "tradeoff"]
 
@@ -28,8 +28,7 @@ def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024):
         ``(obstacles, len(t))`` [length^2].
         The true area is :func:`~ellipse_planner.geometry.uncertain_set_area`'s estimate.
     """
-    for s in safe_sets:
-        check_safe_set(s)
+    safe_sets = [get_safe_set(s).name for s in safe_sets]
     t = np.asarray(t, dtype=float)
     out = {name: np.empty((len(scenario.obstacles), t.size)) for name in ("true", *safe_sets)}
     for i, o in enumerate(scenario.obstacles):
@@ -46,16 +45,16 @@ def safe_set_study(scenario, seeds, safe_sets=SAFE_SETS, *, executor=None, **pla
     """``{safe_set: [plan(scenario, rng=seed, safe_set=safe_set, **plan_options) ...]}``.
 
     ``executor`` (e.g. a ``ProcessPoolExecutor``) runs the seeds in parallel; the results do
-    not depend on it (:func:`~ellipse_planner.tuning.run_seeds`).
+    not depend on it (:func:`~ellipse_planner.studies.ga_tuning.run_seeds`).
     """
-    return {s: run_seeds(scenario, seeds, executor=executor, safe_set=check_safe_set(s),
+    return {s: run_seeds(scenario, seeds, executor=executor, safe_set=get_safe_set(s).name,
                          **plan_options) for s in safe_sets}
 
 
 def study_table(results):
     """Rows ``{safe_set, runs, certified, median_fun, best_fun, median_path_length,
     best_path_length}`` of :func:`safe_set_study`'s results (uncertified runs count as +inf
-    in the medians, as in :func:`~ellipse_planner.tuning.summarise`)."""
+    in the medians, as in :func:`~ellipse_planner.studies.ga_tuning.summarise`)."""
     rows = []
     for s, runs in results.items():
         ok = np.array([bool(r.certified) for r in runs])

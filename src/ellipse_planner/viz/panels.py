@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import conservativeness, uncertain_box, world_aabb
+from ..studies.box_monte_carlo import box_monte_carlo
 from .figures import FIGURE1, plot_bounding_box
-from .geometry import conservativeness, uncertain_box, world_aabb
-from .validation import box_monte_carlo
 
 __all__ = ["box_explorer", "box_monte_carlo_panel", "set_and_run"]
 
@@ -144,9 +144,9 @@ def ga_panel(scenario=None, **start):
     import ipywidgets as w
     import matplotlib.pyplot as plt
 
+    from ..planner import plan
+    from ..scenario import paper_scenario
     from .figures import plot_path
-    from .planner import plan
-    from .scenario import paper_scenario
 
     if scenario is None:
         scenario = paper_scenario()
@@ -213,10 +213,10 @@ def robustness_panel(scenario=None, **start):
     import ipywidgets as w
     import matplotlib.pyplot as plt
 
+    from ..planner import plan
+    from ..robustness import PERTURBATIONS, robustness
+    from ..scenario import paper_scenario, with_uncertainty
     from .figures import plot_monte_carlo, plot_path
-    from .planner import plan
-    from .robustness import PERTURBATIONS, robustness
-    from .scenario import paper_scenario, with_uncertainty
 
     base = paper_scenario() if scenario is None else scenario
     p = {"h": 0.02, "k": 0.02, "theta_bound_deg": 10.0, "runs": 500, "perturbation": "constant",
@@ -278,11 +278,15 @@ def safe_set_panel(scenario=None, **start):
     import ipywidgets as w
     import matplotlib.pyplot as plt
 
+    from ..planner import plan
+    from ..safe_sets import SAFE_SETS
+    from ..scenario import paper_scenario, with_uncertainty
     from .figures import plot_beyond_box
-    from .planner import plan
-    from .scenario import paper_scenario, with_uncertainty
 
     base = paper_scenario() if scenario is None else scenario
+    # "box, hull", "box, hull, exact", ...: the registered safe sets, in order, two or more.
+    names = list(SAFE_SETS)
+    choices = [", ".join(names[:i]) for i in range(2, len(names) + 1)]
     p = {"h": 0.02, "k": 0.02, "theta_bound_deg": 10.0, "n_starts": 1,
          "safe_sets": "box, hull", "seed": 0, **start}
     unknown = sorted(set(p) - {"h", "k", "theta_bound_deg", "n_starts", "safe_sets", "seed"})
@@ -310,7 +314,7 @@ def safe_set_panel(scenario=None, **start):
         k=_slider("float", p["k"], 0.0, 0.06, 0.005, "k", ".3f"),
         theta_bound_deg=_slider("float", p["theta_bound_deg"], 0.0, 30.0, 1.0, "Θ [deg]"),
         n_starts=_slider("int", p["n_starts"], 1, 8, 1, "GA starts"),
-        safe_sets=w.Dropdown(options=["box, hull", "box, hull, exact"], value=p["safe_sets"],
+        safe_sets=w.Dropdown(options=choices, value=p["safe_sets"],
                              description="safe sets", style={"description_width": "initial"}),
         seed=_slider("int", p["seed"], 0, 99, 1, "seed"),
     )

@@ -25,7 +25,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .geometry import HALF_PI, _validate
+from ..checks import check_box_params
+from ..geometry import HALF_PI
 
 __all__ = ["BruteForceBox", "box_frame_point", "brute_force_box", "paper_box",
            "touching_perturbation"]
@@ -45,7 +46,7 @@ def paper_box(a, b, theta, h, k, theta_bound):
     -------
     a_rb, b_rb : ndarray or float
     """
-    a, b, theta, h, k, tb = _validate(a, b, theta, h, k, theta_bound)
+    a, b, theta, h, k, tb = check_box_params(a, b, theta, h, k, theta_bound)
     d_hk = np.hypot(h, k)
     gamma = np.stack(np.broadcast_arrays(np.arctan2(k, h), np.arctan2(-k, h)))
     a_rb = d_hk * np.abs(np.cos(gamma - theta)).max(axis=0) + np.maximum(
@@ -84,7 +85,7 @@ def touching_perturbation(a, b, theta, h, k, theta_bound):
     x_side, y_side : tuple of 4 ndarrays
         ``(x_U, y_U, theta_U, p)`` with ``x_eR = a_rb`` (resp. ``y_eR = b_rb``) there.
     """
-    a, b, theta, h, k, tb = np.broadcast_arrays(*_validate(a, b, theta, h, k, theta_bound))
+    a, b, theta, h, k, tb = np.broadcast_arrays(*check_box_params(a, b, theta, h, k, theta_bound))
     c, s = np.cos(theta), np.sin(theta)
     cand = np.stack([np.zeros_like(tb), np.minimum(tb, HALF_PI)])
     # x side: f_X1 = x_U c + y_U s, and x_eR - f_X1 = a cos(tU) cos p - b sin(tU) sin p.
@@ -159,7 +160,7 @@ def brute_force_box(a, b, theta, h, k, theta_bound, *, n_p=256, n_t=129, n_slabs
     -------
     BruteForceBox
     """
-    vals = _validate(a, b, theta, h, k, theta_bound)
+    vals = check_box_params(a, b, theta, h, k, theta_bound)
     a, b, theta, h, k, tb = (np.ravel(v) for v in np.broadcast_arrays(*vals))
     n = a.size
     sx = np.array([1.0, 1.0, -1.0, -1.0])

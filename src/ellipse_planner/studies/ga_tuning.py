@@ -17,31 +17,23 @@ this procedure (every run is ``plan(paper_scenario(), rng=seed, **options)``, mo
    :func:`pick_best` over the paper's settings, each single-factor best and the combination.
 
 That gave population 80, crossover fraction 0.6, elite count 2 (the paper's) and Gaussian
-mutation (clipped to the bounds, see :mod:`ellipse_planner.ga`): median fitness 2.6568
-against the paper settings' 2.6838 on seeds 0-19, every run certified, at a similar cost
-(median ``nfev`` 8621 against 7640).  The notebook then checks the choice on 20 fresh seeds
-(100-119): 2.6560 against 2.7527, because the paper's settings end 10 of 20 runs in a worse
-local minimum (fitness > 2.8) and the tuned settings none.  Changing the procedure or the
-study's numbers means re-running notebook 03 and updating the dict and this docstring
-together (the notebook asserts that the dict is what its study picks).
+mutation (clipped to the bounds, see :mod:`ellipse_planner.ga`); notebook 03 reports the
+medians and asserts that this dict is what its study picks, and checks the choice on 20
+fresh seeds.  Changing the procedure means re-running notebook 03 and updating the dict.
 
 The helpers below are what the notebook calls: :func:`run_seeds`, :func:`summarise`,
-:func:`pick_best`, :func:`padded_history` and :func:`de_plan` (scipy's
-``differential_evolution`` on the same objective, certified like :func:`~.planner.plan`).
+:func:`pick_best` and :func:`padded_history`.  Other optimisers (scipy's
+``differential_evolution``) run through the same :func:`~ellipse_planner.planner.plan`
+with ``minimizer="de"``, so they share its budget rules and its repair step.
 """
 
 from __future__ import annotations
 
-import time
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import OptimizeResult, differential_evolution
 
-from .certify import certify
-from .objective import Objective
-from .path import SplinePath
-from .planner import DEFAULT_MARGIN, _bounds, plan
+from ..planner import plan
 
 __all__ = [
     "FACTORS",
@@ -49,7 +41,6 @@ __all__ = [
     "TIE_TOLERANCE",
     "TUNED_GA_OPTIONS",
     "Summary",
-    "de_plan",
     "padded_history",
     "pick_best",
     "run_seeds",
@@ -86,32 +77,30 @@ class Summary(NamedTuple):
     let_through: int            # runs that pass the sampled check but are not certified
 
 
-def run_seeds(scenario, seeds, *, solver=None, executor=None, **options):
-    """``[solver(scenario, rng=s, **options) for s in seeds]``: one result per seed.
+def run_seeds(scenario, seeds, *, executor=None, **options):
+    """``[plan(scenario, rng=s, **options) for s in seeds]``: one result per seed.
 
     Parameters
     ----------
     scenario : Scenario
     seeds : iterable of int
-    solver : callable, optional
-        :func:`~.planner.plan` (default) or :func:`de_plan`.
     executor : concurrent.futures.Executor, optional
         Runs the seeds in parallel (e.g. a ``ProcessPoolExecutor``).  The results are the
         same as without it: each run depends only on its seed.  ``seconds`` is each run's
         own time.
     **options
-        Passed to ``solver`` (GA options, ``mode``, ...).
+        Passed to :func:`~ellipse_planner.planner.plan` (``minimizer``, its options,
+        ``mode``, ``safe_set``, ...).
     """
-    solver = plan if solver is None else solver
     seeds = [int(s) for s in seeds]
     if executor is None:
-        return [solver(scenario, rng=s, **options) for s in seeds]
-    futures = [executor.submit(solver, scenario, rng=s, **options) for s in seeds]
+        return [plan(scenario, rng=s, **options) for s in seeds]
+    futures = [executor.submit(plan, scenario, rng=s, **options) for s in seeds]
     return [f.result() for f in futures]
 
 
 def summarise(results):
-    """:class:`Summary` of a list of results of :func:`plan` or :func:`de_plan`."""
+    """:class:`Summary` of a list of results of :func:`~ellipse_planner.planner.plan`."""
     if len(results) == 0:
         raise ValueError("results must hold at least one run (got none)")
     ok = np.array([bool(r.certified) for r in results])
@@ -158,74 +147,3 @@ def padded_history(results, key="best"):
         row[: c.size] = c
         row[c.size:] = c[-1]
     return out
-
-
-def de_plan(scenario, *, rng=None, max_nfev=7640, popsize=15, dt=0.01, margin=DEFAULT_MARGIN,
-            n_certify=10, **de_options):
-    """scipy's ``differential_evolution`` on the planner's objective, certified like ``plan``.
-
-    The same problem as :func:`~.planner.plan` in mode "certified", one attempt: minimise the
-    paper's fitness against the boxes grown by ``margin`` over the same bounds (the domain,
-    ``[0, 1)`` per variable for the paper), then certify the best sampled-safe members of the
-    final population (up to ``n_certify``, in order of fitness) against the true boxes and
-    return the first that passes (else the best member, not certified).
-
-    Budget: ``vectorized=True`` (scipy passes ``x`` of shape ``(N, S)``, transposed here for
-    :class:`~.objective.Objective`), ``polish=False`` (L-BFGS-B on a piecewise-constant
-    penalty would only spend evaluations) and ``tol=0`` so that the run spends its whole
-    budget: ``maxiter`` is the largest with ``popsize * N * (maxiter + 1) <= max_nfev``
-    (Latin-hypercube initial population plus ``maxiter`` generations).  Other keywords go to
-    ``differential_evolution`` (``strategy``, ``mutation``, ``recombination``, ...).
-
-    Returns
-    -------
-    scipy.optimize.OptimizeResult
-        ``x``, ``fun`` (paper objective of ``x``, no margin), ``path_length``,
-        ``collisions``, ``max_obstacle_function``, ``t_max_obstacle_function``,
-        ``certified``, ``certificate``, ``sample_collision_free``, ``nit``, ``nfev``
-        (individuals evaluated: scipy's own ``nfev`` counts calls of a vectorized
-        function, one per generation), ``success`` (= certified), ``message`` (scipy's),
-        ``seconds``.
-    """
-    t0 = time.perf_counter()
-    path = SplinePath(start=scenario.start, goal=scenario.goal)
-    bounds = _bounds(scenario, path)
-    n = len(bounds)
-    per_generation = int(popsize) * n
-    maxiter = int(max_nfev) // per_generation - 1
-    if maxiter < 1:
-        raise ValueError(f"max_nfev must be >= 2 * popsize * {n} = {2 * per_generation} "
-                         f"(got {max_nfev!r})")
-    obj = Objective(scenario, path, dt=dt, margin=margin)
-    paper_obj = Objective(scenario, path, dt=dt)
-    options = dict(strategy="best1bin", tol=0.0, polish=False, init="latinhypercube")
-    options.update(de_options)
-    nfev = 0
-
-    def fun(xt):  # (N, S) from scipy -> (S, N) for the objective
-        nonlocal nfev
-        nfev += xt.shape[1]
-        return obj(xt.T)
-
-    res = differential_evolution(fun, bounds, maxiter=maxiter, popsize=popsize, rng=rng,
-                                 vectorized=True, updating="deferred", **options)
-    order = np.argsort(res.population_energies, kind="stable")
-    pop = res.population[order]
-    safe = pop[obj.collisions(pop) == 0]
-    _, first = np.unique(safe, axis=0, return_index=True)
-    chosen, cert = None, None
-    for cand in safe[np.sort(first)][: int(n_certify)]:
-        c = certify(scenario, cand, path=path)
-        if c.certified:
-            chosen, cert = cand, c
-            break
-    if chosen is None:
-        chosen = res.x
-        cert = certify(scenario, chosen, path=path)
-    rep = paper_obj.report(chosen)
-    return OptimizeResult(
-        x=np.asarray(chosen, dtype=float), **rep, certified=bool(cert.certified),
-        certificate=cert, sample_collision_free=rep["collisions"] == 0, nit=res.nit,
-        nfev=nfev, success=bool(cert.certified), message=res.message,
-        seconds=time.perf_counter() - t0,
-    )

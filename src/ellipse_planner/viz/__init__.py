@@ -1,0 +1,2 @@
+"""Drawing and display: every figure (``figures``), the slider panels (``panels``) and
+tables (``tables``).  Imports the core and ``studies``; nothing in the core imports it."""
