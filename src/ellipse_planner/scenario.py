@@ -83,6 +83,9 @@ The rules:
   all errors.  Each raises :class:`ScenarioError` with a one-line message
   ``FILE: KEY: problem``, e.g. ``examples/bad.toml: obstacle[2].a: must be >= 0 (got -0.1)``;
   indices in ``KEY`` count from 0, in file order.
+* The file itself: UTF-8 (a leading byte-order mark is ignored), at most
+  :data:`MAX_SCENARIO_BYTES` (64 MiB); arrays or inline tables nested a few hundred levels
+  deep are refused as invalid TOML, since :mod:`tomllib` would exhaust Python's stack.
 """
 
 from __future__ import annotations
@@ -98,6 +101,7 @@ import numpy as np
 from .geometry import _nonneg, uncertain_box
 
 __all__ = [
+    "MAX_SCENARIO_BYTES",
     "Obstacle",
     "Scenario",
     "ScenarioError",
@@ -109,6 +113,8 @@ __all__ = [
     "scenario_from_dict",
     "with_uncertainty",
 ]
+
+MAX_SCENARIO_BYTES = 64 * 2**20  # [bytes] largest file load_scenario reads (64 MiB)
 
 
 @dataclass(frozen=True)
@@ -367,23 +373,44 @@ def load_scenario(path):
     Raises
     ------
     ScenarioError
-        If the file is missing, unreadable, not TOML or not a valid scenario; the one-line
-        message names the file and, where there is one, the offending key.
+        If the file is missing, unreadable, larger than :data:`MAX_SCENARIO_BYTES`, not
+        UTF-8, not TOML (arrays or inline tables nested too deeply included) or not a valid
+        scenario; the one-line message names the file and, where there is one, the
+        offending key.
+
+    Notes
+    -----
+    At most ``MAX_SCENARIO_BYTES + 1`` bytes are read, so a device or pipe that never ends
+    is refused in bounded memory and time.  A UTF-8 byte-order mark at the start is ignored.
     """
     source = os.fsdecode(path)
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            # One byte past the limit tells a file that is too large (or an endless stream
+            # such as /dev/zero) from one at the limit, without reading the rest of it.
+            raw = fh.read(MAX_SCENARIO_BYTES + 1)
     except FileNotFoundError as err:
         raise ScenarioError(f"{source}: no such file", source=source) from err
     except OSError as err:
         raise ScenarioError(f"{source}: cannot read file ({err.strerror or err})",
                             source=source) from err
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{source}: too large for a scenario file "
+                            f"(over {MAX_SCENARIO_BYTES} bytes)", source=source)
+    try:
+        # Some editors start UTF-8 files with a byte-order mark, which TOML does not allow;
+        # it is dropped after decoding, so byte offsets in decoding errors still count it.
+        data = tomllib.loads(raw.decode("utf-8").removeprefix("\ufeff"))
     except UnicodeDecodeError as err:
         raise ScenarioError(f"{source}: not UTF-8 text ({err.reason} at byte {err.start})",
                             source=source) from err
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{source}: invalid TOML: {err}", source=source) from err
+    except RecursionError as err:
+        # tomllib parses nested arrays and inline tables recursively, with no depth limit
+        # of its own, so a few hundred levels exhaust Python's stack.
+        raise ScenarioError(f"{source}: invalid TOML: arrays or inline tables nested too "
+                            f"deeply", source=source) from err
     return scenario_from_dict(data, source=source)
 
 

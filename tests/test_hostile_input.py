@@ -1,0 +1,155 @@
+"""Hostile but realistic input to the scenario loader and the command line (issue 12).
+
+Each test is one way a user can feed the loader or ``python -m ellipse_planner`` something
+absurd: an endless stream, a file nested too deeply, magnitudes that overflow the geometry,
+option values that look like options, Ctrl-C.  The answer is always a one-line error with
+exit status 2 (130 for Ctrl-C), never a traceback, a hang or an overflow warning.
+"""
+
+import resource
+import subprocess
+import sys
+
+import pytest
+
+from ellipse_planner import scenario
+from ellipse_planner.cli import main
+from ellipse_planner.scenario import (
+    MAX_SCENARIO_BYTES,
+    ScenarioError,
+    load_scenario,
+)
+
+EMPTY = """\
+horizon = 10.0
+start = [0.0, 0.0]
+goal = [1.0, 1.0]
+
+[domain]
+xmin = 0.0
+xmax = 1.0
+ymin = 0.0
+ymax = 1.0
+"""
+
+OBSTACLE = """
+[[obstacle]]
+name = "E"
+a = 0.1
+b = 0.05
+h = 0.0
+k = 0.0
+theta_bound_deg = 0.0
+x = { c0 = 0.5, terms = [ { A = 0.05, omega = 1.0 } ] }
+y = 0.5
+theta = 0.0
+"""
+
+SAMPLES = """
+[[obstacle]]
+name = "R"
+a = 0.1
+b = 0.05
+h = 0.0
+k = 0.0
+theta_bound_deg = 0.0
+[obstacle.samples]
+t = [0.0, 5.0]
+x = [0.2, 0.8]
+y = [0.5, 0.5]
+theta = [0.0, 0.0]
+"""
+
+
+def _write(tmp_path, text, name="hostile.toml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _sub(text, old, new):
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def _cli(capsys, *argv):
+    """``main(argv)``'s exit status (argparse's SystemExit included), stdout and stderr."""
+    try:
+        status = main(list(argv))
+    except SystemExit as exc:
+        status = exc.code
+    except KeyboardInterrupt:
+        pytest.fail("KeyboardInterrupt escaped main()")
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def _one_error_line(err):
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err[:2000]
+    return lines[0]
+
+
+# --- the file: size limit (item 4), deep nesting (item 5), byte-order mark (item 12) --------
+
+
+def test_size_limit_is_64_mib():
+    assert MAX_SCENARIO_BYTES == 64 * 2**20
+
+
+def test_file_over_the_size_limit_is_refused(tmp_path, monkeypatch):
+    monkeypatch.setattr(scenario, "MAX_SCENARIO_BYTES", 1000)
+    path = _write(tmp_path, EMPTY + "#" * (1001 - len(EMPTY)))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert str(info.value) == f"{path}: too large for a scenario file (over 1000 bytes)"
+    ok = _write(tmp_path, EMPTY + "#" * (1000 - len(EMPTY)), "at_limit.toml")
+    assert load_scenario(ok).obstacles == ()
+
+
+def _limit_address_space():
+    # 1 GiB of address space: room for Python, numpy and a 64 MiB read, not for the stream.
+    resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30))
+
+
+def test_dev_zero_is_refused_in_bounded_memory_and_time():
+    proc = subprocess.run(
+        [sys.executable, "-m", "ellipse_planner", "plan", "--scenario", "/dev/zero"],
+        capture_output=True, text=True, timeout=120, preexec_fn=_limit_address_space,
+        env={"MPLBACKEND": "Agg", "PATH": "", "OPENBLAS_NUM_THREADS": "1"})
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert proc.stderr == ("error: /dev/zero: too large for a scenario file "
+                           "(over 67108864 bytes)\n")
+    assert proc.stdout == ""
+
+
+
+
+@pytest.mark.parametrize("opening, closing, depth", [
+    ("[", "]", 500), ("[", "]", 6000), ("{a=", "}", 500), ("{a=", "}", 3000),
+    ("[{a=", "}]", 500),
+], ids=["arrays-500", "arrays-6000", "tables-500", "tables-3000", "mixed-500"])
+def test_deep_nesting_is_a_one_line_error_with_status_2(tmp_path, capsys, opening, closing,
+                                                          depth):
+    path = _write(tmp_path, "start = " + opening * depth + "1" + closing * depth + "\n" + EMPTY)
+    assert 1_000 <= path.stat().st_size <= 20_000
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert str(info.value) == (f"{path}: invalid TOML: arrays or inline tables nested too "
+                               f"deeply")
+    status, out, err = _cli(capsys, "plan", "--scenario", str(path))
+    assert status == 2 and out == ""
+    assert _one_error_line(err) == f"error: {info.value}"
+
+
+def test_a_utf8_bom_is_accepted(tmp_path):
+    plain = _write(tmp_path, EMPTY + OBSTACLE, "plain.toml")
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    assert load_scenario(bom) == load_scenario(plain)
+    # a byte offset in an encoding error still counts the BOM
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xef\xbb\xbfname = \"caf\xe9\"\n")
+    with pytest.raises(ScenarioError, match=r": not UTF-8 text \(invalid continuation byte "
+                                            r"at byte 14\)$"):
+        load_scenario(bad)
