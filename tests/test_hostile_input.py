@@ -6,18 +6,25 @@ option values that look like options, Ctrl-C.  The answer is always a one-line e
 exit status 2 (130 for Ctrl-C), never a traceback, a hang or an overflow warning.
 """
 
+import json
 import resource
 import subprocess
 import sys
+import warnings
 
 import pytest
 
 from ellipse_planner import scenario
 from ellipse_planner.cli import main
 from ellipse_planner.scenario import (
+    MAX_MAGNITUDE,
     MAX_SCENARIO_BYTES,
+    Obstacle,
     ScenarioError,
+    Sinusoid,
+    get_scenario,
     load_scenario,
+    paper_scenario,
 )
 
 EMPTY = """\
@@ -90,6 +97,15 @@ def _one_error_line(err):
     return lines[0]
 
 
+def _no_constants(name):
+    raise AssertionError(f"not RFC 8259 JSON: {name}")
+
+
+def _strict_json(out):
+    (line,) = out.splitlines()
+    return json.loads(line, parse_constant=_no_constants)
+
+
 # --- the file: size limit (item 4), deep nesting (item 5), byte-order mark (item 12) --------
 
 
@@ -153,3 +169,85 @@ def test_a_utf8_bom_is_accepted(tmp_path):
     with pytest.raises(ScenarioError, match=r": not UTF-8 text \(invalid continuation byte "
                                             r"at byte 14\)$"):
         load_scenario(bad)
+
+
+# --- item 11: magnitudes in files and the API -----------------------------------------------
+
+
+BIG = {
+    "axis": (EMPTY + _sub(OBSTACLE, "a = 0.1", "a = 1e300"), "obstacle[0].a", "1e+300"),
+    "amplitude": (EMPTY + _sub(OBSTACLE, "A = 0.05", "A = 1e300"),
+                  "obstacle[0].x.terms[0].A", "1e+300"),
+    "frequency": (EMPTY + _sub(OBSTACLE, "omega = 1.0", "omega = 1e12"),
+                  "obstacle[0].x.terms[0].omega", "1000000000000.0"),
+    "phase": (EMPTY + _sub(OBSTACLE, "omega = 1.0", "omega = 1.0, phi = -2e6"),
+              "obstacle[0].x.terms[0].phi", "-2000000.0"),
+    "offset": (EMPTY + _sub(OBSTACLE, "y = 0.5", "y = 1e7"), "obstacle[0].y", "10000000.0"),
+    "uncertainty": (EMPTY + _sub(OBSTACLE, "h = 0.0", "h = 1e308"), "obstacle[0].h",
+                    "1e+308"),
+    "theta-bound": (EMPTY + "[uncertainty]\ntheta_bound_deg = 1e10\n",
+                    "uncertainty.theta_bound_deg", "10000000000.0"),
+    "horizon": (_sub(EMPTY, "horizon = 10.0", "horizon = 1e9"), "horizon", "1000000000.0"),
+    "domain": (_sub(EMPTY, "xmin = 0.0", "xmin = -1e200"), "domain.xmin", "-1e+200"),
+    "integer": (_sub(EMPTY, "xmax = 1.0", "xmax = " + "9" * 300), "domain.xmax", "999"),
+    "sample": (EMPTY + _sub(SAMPLES, "x = [0.2, 0.8]", "x = [0.2, 8e9]"),
+               "obstacle[0].samples.x[1]", "8000000000.0"),
+}
+
+
+@pytest.mark.parametrize(("text", "key", "shown"), BIG.values(), ids=BIG.keys())
+def test_absurd_magnitudes_in_a_file_name_the_key(tmp_path, text, key, shown):
+    path = _write(tmp_path, text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(path)
+    assert str(info.value).startswith(
+        f"{path}: {key}: must be at most 1e+06 in magnitude (got {shown}"), str(info.value)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 250
+
+
+def test_samples_that_change_too_fast_name_the_key(tmp_path):
+    text = EMPTY + _sub(SAMPLES, "t = [0.0, 5.0]", "t = [0.0, 1e-300]")
+    path = _write(tmp_path, text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(path)
+    assert str(info.value) == (
+        f"{path}: obstacle[0].samples.x: changes faster than 1e+12 per second between "
+        f"t[0] = 0.0 and t[1] = 1e-300")
+
+
+def test_the_largest_magnitudes_load_and_plan_without_warnings(tmp_path, capsys):
+    m = MAX_MAGNITUDE
+    text = (EMPTY + _sub(_sub(_sub(OBSTACLE, "a = 0.1", f"a = {m}"), "A = 0.05", f"A = {m}"),
+                         "omega = 1.0", f"omega = {m}, phi = {-m}")
+            + _sub(SAMPLES, "t = [0.0, 5.0]", "t = [0.0, 1e-5]").replace("x = [0.2, 0.8]",
+                                                                               f"x = [{-m}, {m}]"))
+    path = _write(tmp_path, _sub(text, "h = 0.0", f"h = {m}"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sc = load_scenario(path)
+        assert sc.obstacles[0].a == m
+        status, out, err = _cli(capsys, "plan", "--scenario", str(path), "--json",
+                                "--theta-bound-deg", str(m))
+    assert status == 1 and "Warning" not in err, err  # blocked everywhere, but no overflow
+    assert _strict_json(out)["certified"] is False
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"h": 1e300}, "h"), ({"k": 2e6}, "k"), ({"theta_bound": 1e7}, "theta_bound"),
+])
+def test_absurd_uncertainty_arguments_are_refused(kwargs, name):
+    for build in (paper_scenario, lambda **kw: get_scenario("paper", **kw)):
+        with pytest.raises(ValueError, match=rf"^{name} must be at most 1e\+06 \(got "):
+            build(**kwargs)
+
+
+@pytest.mark.parametrize("attr", ["a", "b", "h", "k", "theta_bound"])
+def test_obstacle_refuses_absurd_magnitudes(attr):
+    kwargs = {"a": 0.1, "b": 0.1, "h": 0.0, "k": 0.0, "theta_bound": 0.0, attr: 1e300}
+    const = Sinusoid(0.0)
+    with pytest.raises(ValueError, match=rf"^E\.{attr} must be at most 1e\+06 \(got 1e\+300\)$"):
+        Obstacle("E", x=const, y=const, theta=const, **kwargs)

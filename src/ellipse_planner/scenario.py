@@ -78,11 +78,15 @@ The rules:
 * ``h``, ``k`` and ``theta_bound_deg`` (all >= 0) come from the obstacle, else from
   ``[uncertainty]``; one given in neither place is an error (write 0 for none).
 * Validation is strict: unknown keys at every level, missing keys, wrong types (booleans and
-  strings are not numbers; integers are), NaN or infinite numbers, negative axes or
-  uncertainty, an empty domain, a start or goal outside the domain and a horizon <= 0 are
-  all errors.  Each raises :class:`ScenarioError` with a one-line message
+  strings are not numbers; integers are), NaN or infinite numbers, absurd magnitudes,
+  negative axes or uncertainty, an empty domain, a start or goal outside the domain and a
+  horizon <= 0 are all errors.  Each raises :class:`ScenarioError` with a one-line message
   ``FILE: KEY: problem``, e.g. ``examples/bad.toml: obstacle[2].a: must be >= 0 (got -0.1)``;
   indices in ``KEY`` count from 0, in file order.
+* Magnitudes: every number, whatever its unit (lengths, times, angles, ``omega``), is at
+  most :data:`MAX_MAGNITUDE` (1e6) in absolute value, and a recorded trajectory changes by
+  at most ``MAX_MAGNITUDE**2`` (1e12) per second between two samples, as fast as a
+  sinusoid term can; beyond that the geometry would overflow.
 * The file itself: UTF-8 (a leading byte-order mark is ignored), at most
   :data:`MAX_SCENARIO_BYTES` (64 MiB); arrays or inline tables nested a few hundred levels
   deep are refused as invalid TOML, since :mod:`tomllib` would exhaust Python's stack.
@@ -101,6 +105,7 @@ import numpy as np
 from .geometry import _nonneg, uncertain_box
 
 __all__ = [
+    "MAX_MAGNITUDE",
     "MAX_SCENARIO_BYTES",
     "Obstacle",
     "Scenario",
@@ -115,6 +120,11 @@ __all__ = [
 ]
 
 MAX_SCENARIO_BYTES = 64 * 2**20  # [bytes] largest file load_scenario reads (64 MiB)
+# Largest |value| of any number in a scenario file and of an obstacle's semi-axes and
+# uncertainty, whatever its unit ([length], [s], [rad], [deg], [rad/s]).  Squares and products
+# of a few such numbers (1e12, 1e24) stay far below float overflow (1.8e308), so the boxes,
+# the objective and the certificate's speed bounds never overflow.
+MAX_MAGNITUDE = 1e6
 
 
 @dataclass(frozen=True)
@@ -217,7 +227,7 @@ class Obstacle:
 
     def __post_init__(self):
         for attr in ("a", "b", "h", "k", "theta_bound"):
-            _nonneg(f"{self.name}.{attr}", getattr(self, attr))
+            _bounded(f"{self.name}.{attr}", getattr(self, attr))
 
     def nominal(self, t):
         """Nominal centre and rotation at times ``t``: three arrays shaped like ``t``."""
@@ -254,12 +264,21 @@ def _sin(c0, *terms):
     return Sinusoid(float(c0), tuple((float(a), float(w), float(p)) for a, w, p in terms))
 
 
+def _bounded(name, value):
+    """``value`` as a float array, refusing NaN, negative, infinite and absurd entries
+    (above :data:`MAX_MAGNITUDE`) with a ValueError naming ``name``."""
+    arr = _nonneg(name, value)
+    if (arr > MAX_MAGNITUDE).any():
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} (got {value!r})")
+    return arr
+
+
 def _uncertainty_arg(name, value):
     """``value`` as a float, or a ValueError/TypeError naming ``name``."""
     arr = np.asarray(value)
     if arr.ndim != 0 or arr.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be a real number (got {value!r})")
-    return float(_nonneg(name, arr))
+    return float(_bounded(name, arr))
 
 
 def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):
@@ -279,7 +298,8 @@ def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):
     Raises
     ------
     ValueError
-        If ``h``, ``k`` or ``theta_bound`` is negative, NaN or infinite (the message names it).
+        If ``h``, ``k`` or ``theta_bound`` is negative, NaN, infinite or above
+        :data:`MAX_MAGNITUDE` (the message names it).
     """
     unc = {name: _uncertainty_arg(name, value)
            for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))}
@@ -322,7 +342,8 @@ def get_scenario(spec="paper", *, h=None, k=None, theta_bound=None):
     ScenarioError
         If the file is missing or malformed.
     ValueError
-        If an override is negative, NaN or infinite (the message names it).
+        If an override is negative, NaN, infinite or above :data:`MAX_MAGNITUDE` (the message
+        names it).
     """
     sc = paper_scenario() if isinstance(spec, str) and spec == "paper" else load_scenario(spec)
     return with_uncertainty(sc, h=h, k=k, theta_bound=theta_bound)
@@ -331,8 +352,8 @@ def get_scenario(spec="paper", *, h=None, k=None, theta_bound=None):
 def with_uncertainty(scenario, *, h=None, k=None, theta_bound=None):
     """The scenario with every obstacle's ``h``, ``k`` [length] and/or ``theta_bound`` [rad]
     replaced by the given values (``None`` keeps each obstacle's own); the replaced values are
-    listed in ``meta["overrides"]``.  Raises ``ValueError`` naming a negative, NaN or infinite
-    value."""
+    listed in ``meta["overrides"]``.  Raises ``ValueError`` naming a negative, NaN, infinite or
+    absurd (above :data:`MAX_MAGNITUDE`) value."""
     overrides = {name: _uncertainty_arg(name, value)
                  for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))
                  if value is not None}
@@ -513,6 +534,8 @@ class _Reader:
             out = math.inf
         if not math.isfinite(out):
             self.fail(key, f"must be finite (got {_show(value)})")
+        if abs(out) > MAX_MAGNITUDE:
+            self.fail(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude (got {_show(value)})")
         return out
 
     def nonneg(self, key, value):
@@ -656,7 +679,20 @@ class _Reader:
             if len(column) != len(t):
                 self.fail(f"{key}.{name}", f"must have {len(t)} entries, as many as "
                                            f"{key}.t (got {len(column)})")
+            self.slopes(f"{key}.{name}", t, column)
             if name == "theta_deg":
                 column = np.deg2rad(column).tolist()
             columns.append(Table(tuple(t), tuple(column)))
         return tuple(columns)
+
+    def slopes(self, key, t, column):
+        # Samples a hair apart would make Table.speed_bound overflow; a sinusoid term within
+        # the magnitude bound moves at most MAX_MAGNITUDE**2 per second, so a table may too.
+        limit = MAX_MAGNITUDE**2
+        with np.errstate(over="ignore"):
+            slope = np.abs(np.diff(column)) / np.diff(t)
+        steep = np.flatnonzero(slope > limit)
+        if steep.size:
+            i = int(steep[0])
+            self.fail(key, f"changes faster than {limit:g} per second between "
+                           f"t[{i}] = {t[i]!r} and t[{i + 1}] = {t[i + 1]!r}")
