@@ -7,14 +7,16 @@ exit status 2 (130 for Ctrl-C), never a traceback, a hang or an overflow warning
 """
 
 import json
+import math
 import resource
 import subprocess
 import sys
 import warnings
 
+import numpy as np
 import pytest
 
-from ellipse_planner import scenario
+from ellipse_planner import planner, scenario
 from ellipse_planner.cli import main
 from ellipse_planner.scenario import (
     MAX_MAGNITUDE,
@@ -251,3 +253,55 @@ def test_obstacle_refuses_absurd_magnitudes(attr):
     const = Sinusoid(0.0)
     with pytest.raises(ValueError, match=rf"^E\.{attr} must be at most 1e\+06 \(got 1e\+300\)$"):
         Obstacle("E", x=const, y=const, theta=const, **kwargs)
+
+
+# --- item 8: strict JSON --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", [("plan",), ("robustness", "--runs", "8")])
+def test_json_without_obstacles_is_strict(tmp_path, capsys, command):
+    path = _write(tmp_path, EMPTY)
+    status, out, err = _cli(capsys, *command, "--scenario", str(path), "--json")
+    assert status == 0, err
+    got = _strict_json(out)
+    assert got["max_obstacle_function"] is None  # -inf: there is no obstacle to approach
+    if command[0] == "robustness":
+        assert got["nominal_max_obstacle_function"] is None
+        assert got["collided_runs"] == 0
+
+
+def test_json_on_the_largest_domain_is_strict_and_finite(tmp_path, capsys):
+    m = MAX_MAGNITUDE
+    big = _sub(_sub(_sub(EMPTY, "xmax = 1.0", f"xmax = {m}"), "ymax = 1.0", f"ymax = {m}"),
+               "goal = [1.0, 1.0]", f"goal = [{m}, {m}]")
+    status, out, err = _cli(capsys, "plan", "--scenario", str(_write(tmp_path, big)), "--json")
+    assert status == 0, err
+    got = _strict_json(out)
+    assert math.isfinite(got["fun"]) and got["fun"] >= math.sqrt(2) * MAX_MAGNITUDE
+
+
+def test_a_huge_domain_is_refused_rather_than_printed_as_infinity(tmp_path, capsys):
+    huge = _sub(_sub(EMPTY, "xmax = 1.0", "xmax = 1e300"), "goal = [1.0, 1.0]",
+                "goal = [1e300, 1.0]")
+    status, out, err = _cli(capsys, "plan", "--scenario", str(_write(tmp_path, huge)), "--json")
+    assert status == 2 and out == ""
+    assert "domain.xmax: must be at most 1e+06 in magnitude (got 1e+300)" in _one_error_line(err)
+
+
+def test_non_finite_results_print_as_null(tmp_path, capsys, monkeypatch):
+    real_plan = planner.plan
+
+    def overflowing_plan(*args, **kwargs):
+        res = real_plan(*args, **kwargs)
+        res.fun = math.inf
+        res.path_length = math.nan
+        res.x = np.array([*res.x[:-1], -math.inf])
+        return res
+
+    monkeypatch.setattr(planner, "plan", overflowing_plan)
+    status, out, err = _cli(capsys, "plan", "--scenario", str(_write(tmp_path, EMPTY)),
+                            "--json")
+    assert status == 0, err
+    got = _strict_json(out)
+    assert got["fun"] is None and got["path_length"] is None and got["x"][-1] is None
+    assert all(isinstance(v, float) for v in got["x"][:-1])

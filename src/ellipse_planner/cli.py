@@ -3,12 +3,19 @@
 Bad arguments and bad scenario files give a one-line ``error: ...`` on stderr and exit
 status 2; ``plan`` exits 1 when no certified path was found, ``robustness`` when the robust
 path collides in some run.
+
+With ``--json``, ``plan`` and ``robustness`` print one line of strict JSON (RFC 8259, which
+has no ``Infinity`` or ``NaN``): a number that is not finite is written ``null``.  That
+happens to ``max_obstacle_function`` (and ``nominal_max_obstacle_function``) of a scenario
+without obstacles, where it is -inf because there is nothing to come near, and to any value
+that overflowed.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 
@@ -54,6 +61,22 @@ def _int_at_least(minimum):
 
 _seed = _int_at_least(0)
 _positive_int = _int_at_least(1)
+
+
+def _finite_or_null(value):
+    """``value`` with every non-finite float, inside lists and dicts too, replaced by None."""
+    if isinstance(value, float):  # numpy's float64 included
+        return value if math.isfinite(value) else None
+    if isinstance(value, list):
+        return [_finite_or_null(v) for v in value]
+    if isinstance(value, dict):
+        return {key: _finite_or_null(v) for key, v in value.items()}
+    return value
+
+
+def _print_json(obj):
+    """Print ``obj`` as one line of strict JSON (non-finite floats become ``null``)."""
+    print(json.dumps(_finite_or_null(obj), allow_nan=False))
 
 
 def _add_planning_options(p):
@@ -136,7 +159,7 @@ def _plan(args):
             "success": bool(res.success),
             "message": res.message,
         }
-        print(json.dumps(out))
+        _print_json(out)
     else:
         print(f"{'success' if res.success else 'FAILED'}: {res.message}")
         print(f"x = [{', '.join(f'{v:.6f}' for v in res.x)}]")
@@ -168,7 +191,7 @@ def _robustness(args):
                      rng=args.seed, keep_curves=False)
     seconds = time.perf_counter() - t0
     if args.json:
-        print(json.dumps({
+        _print_json({
             "runs": res.runs,
             "collided_runs": res.collided_runs,
             "max_obstacle_function": res.max_obstacle_function,
@@ -180,7 +203,7 @@ def _robustness(args):
             "safe_set": args.safe_set,
             "perturbation": args.perturbation,
             "seconds": seconds,
-        }))
+        })
     else:
         what = "boxes" if args.safe_set == "box" else f"{args.safe_set} safe sets"
         print(f"robust path (planned against the {what}): {res.collided_runs}/{res.runs} runs "
