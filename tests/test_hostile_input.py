@@ -305,3 +305,27 @@ def test_non_finite_results_print_as_null(tmp_path, capsys, monkeypatch):
     got = _strict_json(out)
     assert got["fun"] is None and got["path_length"] is None and got["x"][-1] is None
     assert all(isinstance(v, float) for v in got["x"][:-1])
+
+
+# --- item 10: Ctrl-C ------------------------------------------------------------------------
+
+
+def _interrupt(*args, **kwargs):
+    raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("argv", [
+    ("plan",), ("plan", "--json"), ("robustness", "--runs", "4"), ("figures",),
+])
+def test_ctrl_c_prints_interrupted_and_exits_130(tmp_path, capsys, monkeypatch, argv):
+    from ellipse_planner import figures
+
+    monkeypatch.setattr(planner, "plan", _interrupt)
+    monkeypatch.setattr(figures, "write_figures", _interrupt)
+    if argv[0] == "figures":
+        argv = (*argv, "--out", str(tmp_path / "figs"))
+    status, out, err = _cli(capsys, *argv)
+    assert (status, out) == (130, "")
+    # robustness announces its first step before it is interrupted
+    assert err.splitlines()[-1] == "interrupted" and "Traceback" not in err, err
+    assert err == "interrupted\n" or argv[0] == "robustness"

@@ -2,7 +2,8 @@
 
 Bad arguments and bad scenario files give a one-line ``error: ...`` on stderr and exit
 status 2; ``plan`` exits 1 when no certified path was found, ``robustness`` when the robust
-path collides in some run.
+path collides in some run.  Ctrl-C prints ``interrupted`` on stderr and exits with status 130
+(128 + SIGINT, what a shell reports for a process killed by Ctrl-C).
 
 With ``--json``, ``plan`` and ``robustness`` print one line of strict JSON (RFC 8259, which
 has no ``Infinity`` or ``NaN``): a number that is not finite is written ``null``.  That
@@ -237,4 +238,7 @@ def main(argv=None):
     except ValueError as exc:  # bad scenario files and bad values, incl. ScenarioError
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # the user asked to stop: no traceback
+        print("interrupted", file=sys.stderr)
+        return 130
     return 0
