@@ -329,3 +329,49 @@ def test_ctrl_c_prints_interrupted_and_exits_130(tmp_path, capsys, monkeypatch, 
     # robustness announces its first step before it is interrupted
     assert err.splitlines()[-1] == "interrupted" and "Traceback" not in err, err
     assert err == "interrupted\n" or argv[0] == "robustness"
+
+
+# --- items 11 and 12: command-line values ---------------------------------------------------
+
+
+@pytest.mark.parametrize("option", ["--h", "--k", "--theta-bound-deg"])
+@pytest.mark.parametrize("value", ["-inf", "-Infinity", "-1e3", "-2.5E-1", "-nan"])
+def test_negative_looking_values_reach_the_option(capsys, option, value):
+    status, out, err = _cli(capsys, "plan", option, value)
+    assert status == 2 and out == ""
+    assert _one_error_line(err).startswith(
+        f"error: argument {option}: must be a finite number >= 0 (got {value})")
+
+
+@pytest.mark.parametrize("option", ["--seed", "--runs"])
+def test_negative_looking_integers_reach_the_option(capsys, option):
+    status, out, err = _cli(capsys, "robustness", option, "-1e3")
+    assert status == 2
+    assert _one_error_line(err).startswith(f"error: argument {option}: not an integer: '-1e3'")
+
+
+@pytest.mark.parametrize("value", ["9" * 5000, "-" + "9" * 4000, "1" * 5000 + ".5"])
+@pytest.mark.parametrize("option", ["--seed", "--h"])
+def test_a_huge_value_is_not_echoed_in_full(capsys, option, value):
+    status, out, err = _cli(capsys, "plan", option, value)
+    assert status == 2
+    line = _one_error_line(err)
+    assert line.startswith(f"error: argument {option}: ") and len(line) < 200, line[:300]
+    assert "..." in line
+
+
+@pytest.mark.parametrize("command", ["plan", "robustness", "figures"])
+def test_unrecognized_arguments_point_to_the_subcommand_help(capsys, command):
+    status, out, err = _cli(capsys, command, "--bogus", "x")
+    assert status == 2 and out == ""
+    assert _one_error_line(err) == (f"error: unrecognized arguments: --bogus x "
+                                    f"(see python -m ellipse_planner {command} --help)")
+
+
+@pytest.mark.parametrize("option", ["--h", "--k", "--theta-bound-deg"])
+@pytest.mark.parametrize("value", ["1e308", "1000001"])
+def test_absurd_uncertainty_options_are_refused(capsys, option, value):
+    status, out, err = _cli(capsys, "plan", option, value)
+    assert status == 2 and out == ""
+    assert _one_error_line(err).startswith(
+        f"error: argument {option}: must be at most 1e+06 (got {value})")

@@ -5,6 +5,11 @@ status 2; ``plan`` exits 1 when no certified path was found, ``robustness`` when
 path collides in some run.  Ctrl-C prints ``interrupted`` on stderr and exits with status 130
 (128 + SIGINT, what a shell reports for a process killed by Ctrl-C).
 
+``--h``, ``--k`` and ``--theta-bound-deg`` take a number in ``[0, 1e6]``
+(:data:`ellipse_planner.scenario.MAX_MAGNITUDE`, the bound a scenario file has too).  An
+option's value may be any spelling of a negative number (``--h -inf``, ``--seed -1e3``), so
+that it gets its own error message; a long value is cut short when an error echoes it.
+
 With ``--json``, ``plan`` and ``robustness`` print one line of strict JSON (RFC 8259, which
 has no ``Infinity`` or ``NaN``): a number that is not finite is written ``null``.  That
 happens to ``max_obstacle_function`` (and ``nominal_max_obstacle_function``) of a scenario
@@ -17,10 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import time
 
 import numpy as np
+
+from .scenario import MAX_MAGNITUDE
 
 __all__ = ["main"]
 
@@ -28,20 +36,46 @@ SAFE_SETS = ("box", "hull", "exact")  # ellipse_planner.safe_sets.SAFE_SETS, wit
 PROGRESS_EVERY = 25  # generations between progress lines of `plan`
 
 
+# Every spelling of a negative number that float() reads, "-inf" and "-1e3" included.
+_NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?|inf|infinity|nan)$",
+                              re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message instead of usage plus message."""
+    """argparse with a one-line error message instead of usage plus message, and option
+    values that may look like negative numbers of any spelling."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse takes a token after an option for a value only if it does not look like
+        # an option, and only "-1" and "-1.5" look like numbers to it: "--h -inf" and
+        # "--h -1e3" gave "expected one argument" instead of the value's own error.  No
+        # option of ours looks like a number, so widening argparse's test (an attribute it
+        # sets in __init__) cannot hide one.
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(2, f"error: {message} (see {self.prog} --help)\n")
 
 
+def _clip(text, limit=40):
+    """``text`` cut to ``limit`` characters, so that a pasted 5000-digit value is not echoed
+    whole in an error message."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _nonneg_float(text):
+    """argparse type: a finite float in ``[0, MAX_MAGNITUDE]``, the scenario's own bound on
+    uncertainty (larger values make the geometry overflow)."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"not a number: {_clip(text)!r}") from None
     if not np.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0 (got {text})")
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0 (got {_clip(text)})")
+    if value > MAX_MAGNITUDE:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_MAGNITUDE:g} "
+                                         f"(got {_clip(text)})")
     return value
 
 
@@ -52,9 +86,9 @@ def _int_at_least(minimum):
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+            raise argparse.ArgumentTypeError(f"not an integer: {_clip(text)!r}") from None
         if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {value})")
+            raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {_clip(text)})")
         return value
 
     return parse
@@ -102,6 +136,7 @@ def _add_safe_set_option(p):
 
 
 def _parser():
+    """The argument parser, and the subcommands' parsers by name."""
     parser = _Parser(
         prog="python -m ellipse_planner",
         description="Path planning among moving uncertain ellipses (Singh & Gopal).",
@@ -121,7 +156,7 @@ def _parser():
     fig = sub.add_parser("figures", help="regenerate the paper's figures")
     fig.add_argument("--out", default="figures", help="output folder (default: figures/)")
     _add_safe_set_option(fig)
-    return parser
+    return parser, sub.choices
 
 
 def _scenario(args):
@@ -218,7 +253,12 @@ def _robustness(args):
 
 def main(argv=None):
     """Entry point; returns the process exit status."""
-    args = _parser().parse_args(argv)
+    parser, commands = _parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # parse_args would report these on the top-level parser, whose --help lists only the
+        # subcommands; the subcommand's parser points to the help that lists its options.
+        commands[args.command].error(f"unrecognized arguments: {_clip(' '.join(unknown), 80)}")
     try:
         if args.command == "plan":
             return _plan(args)
