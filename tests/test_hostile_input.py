@@ -141,8 +141,6 @@ def test_dev_zero_is_refused_in_bounded_memory_and_time():
     assert proc.stdout == ""
 
 
-
-
 @pytest.mark.parametrize("opening, closing, depth", [
     ("[", "]", 500), ("[", "]", 6000), ("{a=", "}", 500), ("{a=", "}", 3000),
     ("[{a=", "}]", 500),
@@ -223,11 +221,12 @@ def test_samples_that_change_too_fast_name_the_key(tmp_path):
 
 def test_the_largest_magnitudes_load_and_plan_without_warnings(tmp_path, capsys):
     m = MAX_MAGNITUDE
-    text = (EMPTY + _sub(_sub(_sub(OBSTACLE, "a = 0.1", f"a = {m}"), "A = 0.05", f"A = {m}"),
-                         "omega = 1.0", f"omega = {m}, phi = {-m}")
-            + _sub(SAMPLES, "t = [0.0, 5.0]", "t = [0.0, 1e-5]").replace("x = [0.2, 0.8]",
-                                                                               f"x = [{-m}, {m}]"))
-    path = _write(tmp_path, _sub(text, "h = 0.0", f"h = {m}"))
+    sine = _sub(_sub(_sub(_sub(OBSTACLE, "a = 0.1", f"a = {m}"), "h = 0.0", f"h = {m}"),
+                     "A = 0.05", f"A = {m}"), "omega = 1.0", f"omega = {m}, phi = {-m}")
+    # 2e6 in 1e-5 s: a slope of 2e11, under the 1e12 limit
+    samples = _sub(_sub(SAMPLES, "t = [0.0, 5.0]", "t = [0.0, 1e-5]"), "x = [0.2, 0.8]",
+                   f"x = [{-m}, {m}]")
+    path = _write(tmp_path, EMPTY + sine + samples)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sc = load_scenario(path)
