@@ -2,13 +2,27 @@
 
 Bad arguments and bad scenario files give a one-line ``error: ...`` on stderr and exit
 status 2; ``plan`` exits 1 when no certified path was found, ``robustness`` when the robust
-path collides in some run.
+path collides in some run.  Ctrl-C prints ``interrupted`` on stderr and exits with status 130
+(128 + SIGINT, what a shell reports for a process killed by Ctrl-C).
+
+``--h``, ``--k`` and ``--theta-bound-deg`` take a number in ``[0, 1e6]``
+(:data:`ellipse_planner.scenario.MAX_MAGNITUDE`, the bound a scenario file has too).  An
+option's value may be any spelling of a negative number (``--h -inf``, ``--seed -1e3``), so
+that it gets its own error message; a long value is cut short when an error echoes it.
+
+With ``--json``, ``plan`` and ``robustness`` print one line of strict JSON (RFC 8259, which
+has no ``Infinity`` or ``NaN``): a number that is not finite is written ``null``.  That
+happens to ``max_obstacle_function`` (and ``nominal_max_obstacle_function``) of a scenario
+without obstacles, where it is -inf because there is nothing to come near, and to any value
+that overflowed.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 import sys
 import time
 
@@ -18,26 +32,53 @@ from .minimizers import MINIMIZERS
 from .paths import PATH_FAMILIES
 from .robustness import PERTURBATIONS
 from .safe_sets import SAFE_SETS
+from .scenario import MAX_MAGNITUDE
 
 __all__ = ["main"]
 
 PROGRESS_EVERY = 25  # generations between progress lines of `plan`
 
 
+# Every spelling of a negative number that float() reads, "-inf" and "-1e3" included.
+_NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?|inf|infinity|nan)$",
+                              re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message instead of usage plus message."""
+    """argparse with a one-line error message instead of usage plus message, and option
+    values that may look like negative numbers of any spelling."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse takes a token after an option for a value only if it does not look like
+        # an option, and only "-1" and "-1.5" look like numbers to it: "--h -inf" and
+        # "--h -1e3" gave "expected one argument" instead of the value's own error.  No
+        # option of ours looks like a number, so widening argparse's test (an attribute it
+        # sets in __init__) cannot hide one.
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(2, f"error: {message} (see {self.prog} --help)\n")
 
 
+def _clip(text, limit=40):
+    """``text`` cut to ``limit`` characters, so that a pasted 5000-digit value is not echoed
+    whole in an error message."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _nonneg_float(text):
+    """argparse type: a finite float in ``[0, MAX_MAGNITUDE]``, the scenario's own bound on
+    uncertainty (larger values make the geometry overflow)."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"not a number: {_clip(text)!r}") from None
     if not np.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0 (got {text})")
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0 (got {_clip(text)})")
+    if value > MAX_MAGNITUDE:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_MAGNITUDE:g} "
+                                         f"(got {_clip(text)})")
     return value
 
 
@@ -48,9 +89,9 @@ def _int_at_least(minimum):
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+            raise argparse.ArgumentTypeError(f"not an integer: {_clip(text)!r}") from None
         if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {value})")
+            raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {_clip(text)})")
         return value
 
     return parse
@@ -58,6 +99,22 @@ def _int_at_least(minimum):
 
 _seed = _int_at_least(0)
 _positive_int = _int_at_least(1)
+
+
+def _finite_or_null(value):
+    """``value`` with every non-finite float, inside lists and dicts too, replaced by None."""
+    if isinstance(value, float):  # numpy's float64 included
+        return value if math.isfinite(value) else None
+    if isinstance(value, list):
+        return [_finite_or_null(v) for v in value]
+    if isinstance(value, dict):
+        return {key: _finite_or_null(v) for key, v in value.items()}
+    return value
+
+
+def _print_json(obj):
+    """Print ``obj`` as one line of strict JSON (non-finite floats become ``null``)."""
+    print(json.dumps(_finite_or_null(obj), allow_nan=False))
 
 
 def _add_planning_options(p):
@@ -87,6 +144,7 @@ def _add_safe_set_option(p):
 
 
 def _parser():
+    """The argument parser, and the subcommands' parsers by name."""
     parser = _Parser(
         prog="python -m ellipse_planner",
         description="Path planning among moving uncertain ellipses (Singh & Gopal).",
@@ -106,7 +164,7 @@ def _parser():
     fig = sub.add_parser("figures", help="regenerate the paper's figures")
     fig.add_argument("--out", default="figures", help="output folder (default: figures/)")
     _add_safe_set_option(fig)
-    return parser
+    return parser, sub.choices
 
 
 def _scenario(args):
@@ -158,7 +216,7 @@ def _plan(args):
             "success": bool(res.success),
             "message": res.message,
         }
-        print(json.dumps(out))
+        _print_json(out)
     else:
         print(f"{'success' if res.success else 'FAILED'}: {res.message}")
         print(f"x = [{', '.join(f'{v:.6f}' for v in res.x)}]")
@@ -191,7 +249,7 @@ def _robustness(args):
                      rng=args.seed, keep_curves=False, path=path)
     seconds = time.perf_counter() - t0
     if args.json:
-        print(json.dumps({
+        _print_json({
             "runs": res.runs,
             "collided_runs": res.collided_runs,
             "max_obstacle_function": res.max_obstacle_function,
@@ -205,7 +263,7 @@ def _robustness(args):
             "minimizer": args.minimizer,
             "perturbation": args.perturbation,
             "seconds": seconds,
-        }))
+        })
     else:
         what = "boxes" if args.safe_set == "box" else f"{args.safe_set} safe sets"
         print(f"robust path (planned against the {what}): {res.collided_runs}/{res.runs} runs "
@@ -219,7 +277,12 @@ def _robustness(args):
 
 def main(argv=None):
     """Entry point; returns the process exit status."""
-    args = _parser().parse_args(argv)
+    parser, commands = _parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # parse_args would report these on the top-level parser, whose --help lists only the
+        # subcommands; the subcommand's parser points to the help that lists its options.
+        commands[args.command].error(f"unrecognized arguments: {_clip(' '.join(unknown), 80)}")
     try:
         if args.command == "plan":
             return _plan(args)
@@ -240,4 +303,7 @@ def main(argv=None):
     except ValueError as exc:  # bad scenario files and bad values, incl. ScenarioError
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # the user asked to stop: no traceback
+        print("interrupted", file=sys.stderr)
+        return 130
     return 0

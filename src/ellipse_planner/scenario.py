@@ -78,11 +78,18 @@ The rules:
 * ``h``, ``k`` and ``theta_bound_deg`` (all >= 0) come from the obstacle, else from
   ``[uncertainty]``; one given in neither place is an error (write 0 for none).
 * Validation is strict: unknown keys at every level, missing keys, wrong types (booleans and
-  strings are not numbers; integers are), NaN or infinite numbers, negative axes or
-  uncertainty, an empty domain, a start or goal outside the domain and a horizon <= 0 are
-  all errors.  Each raises :class:`ScenarioError` with a one-line message
+  strings are not numbers; integers are), NaN or infinite numbers, absurd magnitudes,
+  negative axes or uncertainty, an empty domain, a start or goal outside the domain and a
+  horizon <= 0 are all errors.  Each raises :class:`ScenarioError` with a one-line message
   ``FILE: KEY: problem``, e.g. ``examples/bad.toml: obstacle[2].a: must be >= 0 (got -0.1)``;
   indices in ``KEY`` count from 0, in file order.
+* Magnitudes: every number, whatever its unit (lengths, times, angles, ``omega``), is at
+  most :data:`MAX_MAGNITUDE` (1e6) in absolute value, and a recorded trajectory changes by
+  at most ``MAX_MAGNITUDE**2`` (1e12) per second between two samples, as fast as a
+  sinusoid term can; beyond that the geometry would overflow.
+* The file itself: UTF-8 (a leading byte-order mark is ignored), at most
+  :data:`MAX_SCENARIO_BYTES` (64 MiB); arrays or inline tables nested a few hundred levels
+  deep are refused as invalid TOML, since :mod:`tomllib` would exhaust Python's stack.
 """
 
 from __future__ import annotations
@@ -99,6 +106,8 @@ from .checks import nonneg
 from .geometry import uncertain_box
 
 __all__ = [
+    "MAX_MAGNITUDE",
+    "MAX_SCENARIO_BYTES",
     "Obstacle",
     "Scenario",
     "ScenarioError",
@@ -110,6 +119,13 @@ __all__ = [
     "scenario_from_dict",
     "with_uncertainty",
 ]
+
+MAX_SCENARIO_BYTES = 64 * 2**20  # [bytes] largest file load_scenario reads (64 MiB)
+# Largest |value| of any number in a scenario file and of an obstacle's semi-axes and
+# uncertainty, whatever its unit ([length], [s], [rad], [deg], [rad/s]).  Squares and products
+# of a few such numbers (1e12, 1e24) stay far below float overflow (1.8e308), so the boxes,
+# the objective and the certificate's speed bounds never overflow.
+MAX_MAGNITUDE = 1e6
 
 
 @dataclass(frozen=True)
@@ -212,7 +228,7 @@ class Obstacle:
 
     def __post_init__(self):
         for attr in ("a", "b", "h", "k", "theta_bound"):
-            nonneg(f"{self.name}.{attr}", getattr(self, attr))
+            _bounded(f"{self.name}.{attr}", getattr(self, attr))
 
     def nominal(self, t):
         """Nominal centre and rotation at times ``t``: three arrays shaped like ``t``."""
@@ -249,12 +265,21 @@ def _sin(c0, *terms):
     return Sinusoid(float(c0), tuple((float(a), float(w), float(p)) for a, w, p in terms))
 
 
+def _bounded(name, value):
+    """``value`` as a float array, refusing NaN, negative, infinite and absurd entries
+    (above :data:`MAX_MAGNITUDE`) with a ValueError naming ``name``."""
+    arr = nonneg(name, value)
+    if (arr > MAX_MAGNITUDE).any():
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} (got {value!r})")
+    return arr
+
+
 def _uncertainty_arg(name, value):
     """``value`` as a float, or a ValueError/TypeError naming ``name``."""
     arr = np.asarray(value)
     if arr.ndim != 0 or arr.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be a real number (got {value!r})")
-    return float(nonneg(name, arr))
+    return float(_bounded(name, arr))
 
 
 def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):
@@ -274,7 +299,8 @@ def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):
     Raises
     ------
     ValueError
-        If ``h``, ``k`` or ``theta_bound`` is negative, NaN or infinite (the message names it).
+        If ``h``, ``k`` or ``theta_bound`` is negative, NaN, infinite or above
+        :data:`MAX_MAGNITUDE` (the message names it).
     """
     unc = {name: _uncertainty_arg(name, value)
            for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))}
@@ -317,7 +343,8 @@ def get_scenario(spec="paper", *, h=None, k=None, theta_bound=None):
     ScenarioError
         If the file is missing or malformed.
     ValueError
-        If an override is negative, NaN or infinite (the message names it).
+        If an override is negative, NaN, infinite or above :data:`MAX_MAGNITUDE` (the message
+        names it).
     """
     sc = paper_scenario() if isinstance(spec, str) and spec == "paper" else load_scenario(spec)
     return with_uncertainty(sc, h=h, k=k, theta_bound=theta_bound)
@@ -326,8 +353,8 @@ def get_scenario(spec="paper", *, h=None, k=None, theta_bound=None):
 def with_uncertainty(scenario, *, h=None, k=None, theta_bound=None):
     """The scenario with every obstacle's ``h``, ``k`` [length] and/or ``theta_bound`` [rad]
     replaced by the given values (``None`` keeps each obstacle's own); the replaced values are
-    listed in ``meta["overrides"]``.  Raises ``ValueError`` naming a negative, NaN or infinite
-    value."""
+    listed in ``meta["overrides"]``.  Raises ``ValueError`` naming a negative, NaN, infinite or
+    absurd (above :data:`MAX_MAGNITUDE`) value."""
     overrides = {name: _uncertainty_arg(name, value)
                  for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))
                  if value is not None}
@@ -368,23 +395,44 @@ def load_scenario(path):
     Raises
     ------
     ScenarioError
-        If the file is missing, unreadable, not TOML or not a valid scenario; the one-line
-        message names the file and, where there is one, the offending key.
+        If the file is missing, unreadable, larger than :data:`MAX_SCENARIO_BYTES`, not
+        UTF-8, not TOML (arrays or inline tables nested too deeply included) or not a valid
+        scenario; the one-line message names the file and, where there is one, the
+        offending key.
+
+    Notes
+    -----
+    At most ``MAX_SCENARIO_BYTES + 1`` bytes are read, so a device or pipe that never ends
+    is refused in bounded memory and time.  A UTF-8 byte-order mark at the start is ignored.
     """
     source = os.fsdecode(path)
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            # One byte past the limit tells a file that is too large (or an endless stream
+            # such as /dev/zero) from one at the limit, without reading the rest of it.
+            raw = fh.read(MAX_SCENARIO_BYTES + 1)
     except FileNotFoundError as err:
         raise ScenarioError(f"{source}: no such file", source=source) from err
     except OSError as err:
         raise ScenarioError(f"{source}: cannot read file ({err.strerror or err})",
                             source=source) from err
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{source}: too large for a scenario file "
+                            f"(over {MAX_SCENARIO_BYTES} bytes)", source=source)
+    try:
+        # Some editors start UTF-8 files with a byte-order mark, which TOML does not allow;
+        # it is dropped after decoding, so byte offsets in decoding errors still count it.
+        data = tomllib.loads(raw.decode("utf-8").removeprefix("\ufeff"))
     except UnicodeDecodeError as err:
         raise ScenarioError(f"{source}: not UTF-8 text ({err.reason} at byte {err.start})",
                             source=source) from err
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{source}: invalid TOML: {err}", source=source) from err
+    except RecursionError as err:
+        # tomllib parses nested arrays and inline tables recursively, with no depth limit
+        # of its own, so a few hundred levels exhaust Python's stack.
+        raise ScenarioError(f"{source}: invalid TOML: arrays or inline tables nested too "
+                            f"deeply", source=source) from err
     return scenario_from_dict(data, source=source)
 
 
@@ -487,6 +535,8 @@ class _Reader:
             out = math.inf
         if not math.isfinite(out):
             self.fail(key, f"must be finite (got {_show(value)})")
+        if abs(out) > MAX_MAGNITUDE:
+            self.fail(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude (got {_show(value)})")
         return out
 
     def nonneg(self, key, value):
@@ -630,7 +680,20 @@ class _Reader:
             if len(column) != len(t):
                 self.fail(f"{key}.{name}", f"must have {len(t)} entries, as many as "
                                            f"{key}.t (got {len(column)})")
+            self.slopes(f"{key}.{name}", t, column)
             if name == "theta_deg":
                 column = np.deg2rad(column).tolist()
             columns.append(Table(tuple(t), tuple(column)))
         return tuple(columns)
+
+    def slopes(self, key, t, column):
+        # Samples a hair apart would make Table.speed_bound overflow; a sinusoid term within
+        # the magnitude bound moves at most MAX_MAGNITUDE**2 per second, so a table may too.
+        limit = MAX_MAGNITUDE**2
+        with np.errstate(over="ignore"):
+            slope = np.abs(np.diff(column)) / np.diff(t)
+        steep = np.flatnonzero(slope > limit)
+        if steep.size:
+            i = int(steep[0])
+            self.fail(key, f"changes faster than {limit:g} per second between "
+                           f"t[{i}] = {t[i]!r} and t[{i + 1}] = {t[i + 1]!r}")
