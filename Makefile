@@ -28,7 +28,7 @@ test-browser: $(STAMP)
 	ELLIPSE_BROWSER_TESTS=1 $(BIN)/python -m pytest tests/browser -s -p no:cacheprovider
 
 figures: $(STAMP)
-	$(BIN)/python -m ellipse_planner figures --out figures
+	$(BIN)/python -m ellipse_planner figures --out figures --readme README.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_objective.py

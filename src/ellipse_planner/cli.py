@@ -163,6 +163,9 @@ def _parser():
     rb.add_argument("--json", action="store_true", help="print one JSON object")
     fig = sub.add_parser("figures", help="regenerate the paper's figures")
     fig.add_argument("--out", default="figures", help="output folder (default: figures/)")
+    fig.add_argument("--readme", default=None, metavar="FILE",
+                     help="also put the reproduction table into FILE (a README with the "
+                          "reproduction markers)")
     _add_safe_set_option(fig)
     return parser, sub.choices
 
@@ -275,6 +278,21 @@ def _robustness(args):
     return 0 if res.collided_runs == 0 and robust.success else 1
 
 
+def _splice_readme(path, table):
+    """Put ``table`` between the README's reproduction markers (a ValueError if absent)."""
+    from pathlib import Path
+
+    from .studies.reproduction import splice_readme
+
+    readme = Path(path)
+    try:
+        text = readme.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ValueError(f"--readme {path!r}: {exc.strerror}") from None
+    readme.write_text(splice_readme(text, table), encoding="utf-8")
+    print(f"updated the reproduction table in {path}", file=sys.stderr)
+
+
 def main(argv=None):
     """Entry point; returns the process exit status."""
     parser, commands = _parser()
@@ -300,6 +318,8 @@ def main(argv=None):
                 return 1
             print("Reproduction (paper vs ours):")
             print(format_markdown(rows))
+            if args.readme is not None:
+                _splice_readme(args.readme, format_markdown(rows))
     except ValueError as exc:  # bad scenario files and bad values, incl. ScenarioError
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -18,6 +18,7 @@ from ..geometry import (
     world_aabb,
 )
 from ..paths import resolve_path
+from ..studies.reproduction import FIGURE1, objective_milliseconds, reproduction_rows
 from .tables import format_markdown
 
 __all__ = [
@@ -29,14 +30,9 @@ __all__ = [
     "plot_monte_carlo",
     "plot_obstacle_function",
     "plot_path",
-    "format_markdown",
-    "reproduction_table",
     "write_figures",
 ]
 
-#: The paper's Figure 1 case (§3.1): (a, b) = (5, 2), theta = 135 deg, (h, k, Theta) =
-#: (0.5, 1.5, 20 deg).
-FIGURE1 = dict(a=5.0, b=2.0, theta=np.deg2rad(135.0), h=0.5, k=1.5, theta_bound=np.deg2rad(20.0))
 
 #: Points along a path [0, t_goal] when one is drawn as a curve.
 CURVE_SAMPLES = 701
@@ -384,30 +380,11 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
     return axes
 
 
-def reproduction_table(planned, robust_study, nominal_study=None):
-    """Rows ``(quantity, paper, ours)`` comparing the paper's reported numbers with ours."""
-    a_rb, b_rb = uncertain_box(**FIGURE1)
-    f = planned.max_obstacle_function
-    t_f = planned.t_max_obstacle_function
-    rows = [
-        ("Figure 1 box (a_RB, b_RB)", "(6.4142, 3.9552)", f"({a_rb:.4f}, {b_rb:.4f})"),
-        ("Figure 2 max of the obstacle function", "-0.01 at t = 2.95 s",
-         f"{f:.4f} at t = {t_f:.2f} s"),
-        ("Figure 3: obstacle function over 500 runs", "non-positive",
-         f"max {robust_study.max_obstacle_function:.4f}; "
-         f"{robust_study.collided_runs}/{robust_study.runs} runs collide"),
-    ]
-    if nominal_study is not None:
-        rows.append(("same runs, path planned without uncertainty", "not reported",
-                     f"{nominal_study.collided_runs}/{nominal_study.runs} runs collide"))
-    rows.append(("planned path length PL / fitness", "not reported",
-                 f"{planned.path_length:.4f} / {planned.fun:.4f}"))
-    return rows
-
-
 def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box"):
-    """Regenerate every figure into ``out`` (created if missing) and return the reproduction
-    table (:func:`reproduction_table` rows); progress goes to ``log``, one line per figure.
+    """Regenerate every figure into ``out`` (created if missing), write the reproduction table
+    to ``out/reproduction.md`` and return its rows
+    (:func:`~ellipse_planner.studies.reproduction.reproduction_rows`); progress goes to
+    ``log``, one line per file.
 
     The planned path is ``plan(paper_scenario(), rng=seed, safe_set=safe_set)`` (the paper's
     box by default) and the Monte Carlo uses ``rng=seed`` too: the same seed gives the same
@@ -416,6 +393,7 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     """
     import matplotlib.pyplot as plt
 
+    from ..objective import Objective
     from ..planner import plan
     from ..robustness import nominal_scenario, robustness
     from ..safe_sets import SAFE_SETS, get_safe_set
@@ -465,4 +443,13 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
             fig.savefig(path, dpi=150, bbox_inches="tight")
             plt.close(fig)
         log(f"[{i}/{len(jobs)}] wrote {path}")
-    return reproduction_table(planned(), study(), state["nominal"])
+    log("timing one objective evaluation ...")
+    obj = Objective(scenario)
+    rows = reproduction_rows(planned(), study(), state["nominal"],
+                             objective_ms=objective_milliseconds(scenario),
+                             samples=obj.t.size, obstacles=len(scenario.obstacles))
+    table = out / "reproduction.md"
+    table.write_text("Reproduction (paper vs ours), written by `make figures`:\n\n"
+                     + format_markdown(rows) + "\n", encoding="utf-8")
+    log(f"wrote {table}")
+    return rows

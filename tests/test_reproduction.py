@@ -1,0 +1,63 @@
+"""The reproduction table: computed whole, written to figures/, and the README shows that file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ellipse_planner.studies.reproduction import (
+    README_MARKERS,
+    objective_milliseconds,
+    reproduction_rows,
+    splice_readme,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _readme_table():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start, end = README_MARKERS
+    return text.split(start)[1].split(end)[0].strip()
+
+
+def test_readme_shows_the_committed_reproduction_file():
+    committed = (ROOT / "figures" / "reproduction.md").read_text(encoding="utf-8")
+    table = "\n".join(line for line in committed.splitlines() if line.startswith("|"))
+    assert _readme_table() == table
+    # The rows that need no plan are the paper's Figure 1 and its area ratios, as computed.
+    assert "| (6.4142, 3.9552) | (6.4142, 3.9552) |" in table
+    assert "| 1.1820 (exact area 85.8553) |" in table and "| 1.4545 |" in table
+
+
+def test_rows_come_from_the_results_given():
+    class Planned:
+        max_obstacle_function, t_max_obstacle_function = -0.0123, 4.56
+        path_length, fun = 1.5, 2.5
+
+    class Study:
+        runs, collided_runs, max_obstacle_function = 300, 7, 0.0021
+
+    rows = reproduction_rows(Planned(), Study(), Study(), objective_ms=1.234, samples=701,
+                             obstacles=5)
+    ours = {q: o for q, _, o in rows}
+    assert "-0.0123 at t = 4.56 s" in ours.values()
+    assert "max 0.0021; 7/300 runs collide" in ours.values()
+    assert "1.5000 / 2.5000" in ours.values() and "1.23 ms" in ours.values()
+    assert len(reproduction_rows(Planned(), Study())) == len(rows) - 2
+
+
+def test_splice_replaces_only_the_marked_block():
+    start, end = README_MARKERS
+    text = f"intro\n{start}\nold\n{end}\noutro\n"
+    assert splice_readme(text, "| new |") == f"intro\n{start}\n| new |\n{end}\noutro\n"
+    with pytest.raises(ValueError, match="marker"):
+        splice_readme("no markers here", "| x |")
+
+
+def test_objective_timing_is_a_positive_number_of_milliseconds():
+    from ellipse_planner import paper_scenario
+
+    ms = objective_milliseconds(paper_scenario(), repeats=3)
+    assert 0 < ms < 1e3
