@@ -99,7 +99,7 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
-from polyline_path import PolylinePath
+from polyline_path import PolylineFamily, PolylinePath
 
 from ellipse_planner import certify, ellipse_extent, paper_scenario, safe_set_value
 
@@ -113,7 +113,11 @@ SIMPLIFY_TIME = 1.0    # cap on PathSimplifier.simplify [s]
 GOAL_THRESHOLD = 1e-9  # goal region radius [length]: only states exactly at the goal
 COARSE = 16           # stride of the motion validator's first, coarse pass [grid samples]
 GOAL_SAMPLES = 1_000_000  # maxSampleCount: no practical cap on goal samples
-CONFIGS = (("RRTConnect", 1.0), ("RRTstar", 1.0), ("RRTstar", 5.0))  # (planner, budget [s])
+CONFIGS = (("ours", 0.0), ("RRTConnect", 1.0), ("RRTstar", 1.0),
+           ("RRTstar", 5.0))  # (planner, budget [s]; ours has no time budget)
+OURS = {"order": 4, "control_points": 7, "free_arrival": True}  # our family (run_ours)
+LABELS = {"ours": "**ours**: cubic B-spline, 7 control points, free arrival, certified"}
+T_FINE = np.arange(0.0, 10.0 + 1e-9, 1e-4)  # [s] the exact spline, for the fine-grid check
 SEEDS = tuple(range(20))
 
 
@@ -469,41 +473,60 @@ def fine_grid_check(scenario, path, dt=DT_FINE):
     return {"dt": dt, "colliding": int(inside.sum()), "min_clearance": clearance}
 
 
-class _CertifyShim:
-    """Today's path-family interface (``n_free``, ``t_goal``, ``positions(x, t)``,
-    ``speed_bound(x)``) around a :class:`PolylinePath`, with no free parameters.
-
-    ``t_goal`` is the horizon so that ``certify`` proves the wait at the goal too.
-    """
-
-    n_free = 0
-
-    def __init__(self, path, horizon):
-        self.path, self.t_goal = path, float(horizon)
-
-    def positions(self, x, t):
-        return self.path.positions(t)[None]
-
-    def speed_bound(self, x):
-        return np.full(np.shape(x)[0], self.path.speed_bound())
-
-
 def certify_polyline(scenario, path, **kwargs):
     """``certify`` (continuous time, the boxes) of a :class:`PolylinePath` on [0, horizon]."""
-    return certify(scenario, np.empty(0), path=_CertifyShim(path, scenario.horizon), **kwargs)
+    return certify(scenario, np.empty(0), path=PolylineFamily(path), **kwargs)
+
+
+def run_ours(seed):
+    """Our planner on the same problem (paper scenario, boxes, v_max): a JSON-able dict.
+
+    ``OURS``: a clamped cubic B-spline with 7 control points and a free arrival time,
+    minimising the length (``plan(..., path=bspline_path(...), v_max=V_MAX)``).  The path
+    is recorded as ``[t, x, y]`` rows every 0.01 s (for the figure); the analysis uses the
+    exact spline.
+    """
+    from ellipse_planner import bspline_path, plan
+    from ellipse_planner.cli import path_samples
+
+    t_enter = time.perf_counter()
+    sc = paper_scenario()
+    family = bspline_path(sc, **OURS)
+    t0 = time.perf_counter()
+    res = plan(sc, rng=seed, path=family, v_max=V_MAX)
+    return {"planner": "ours", "seed": seed, "budget": 0.0, "success": bool(res.certified),
+            "plan_time": time.perf_counter() - t0, "simplify_time": 0.0,
+            "setup_time": t0 - t_enter, "x": res.x.tolist(),
+            "path": path_samples(family, res.x), "raw_path": path_samples(family, res.x),
+            "message": res.message}
 
 
 def analyse(scenario, run):
-    """Add length, arrival, speed, turn angle, fine-grid check and certificate to a run."""
+    """Add length, arrival, speed, turn angle, fine-grid check and certificate to a run.
+
+    OMPL's polylines are checked as polylines; ours as the exact spline (certify on the
+    family, the fine grid on exact positions), with the turn angle of its 0.01 s samples.
+    """
     if not run["success"]:
         return run
     path = PolylinePath(run["path"])
     raw = PolylinePath(run["raw_path"])
-    cert = certify_polyline(scenario, path)
-    run.update(length=path.length(), raw_length=raw.length(), arrival=path.t_goal,
-               vertices=len(run["path"]), top_speed=path.speed_bound(),
+    if run["planner"] == "ours":
+        from ellipse_planner import bspline_path
+
+        family, x = bspline_path(scenario, **OURS), np.asarray(run["x"])
+        cert = certify(scenario, x, path=family, v_max=V_MAX)
+        exact = PolylinePath(np.column_stack(
+            [T_FINE, family.positions(x, T_FINE)[0]]))  # the spline on the fine grid
+        length, top = float(family.length(x)[0]), float(family.speed_bound(x)[0])
+        grid = fine_grid_check(scenario, exact)
+    else:
+        cert = certify_polyline(scenario, path)
+        length, top, grid = path.length(), path.speed_bound(), fine_grid_check(scenario, path)
+    run.update(length=length, raw_length=raw.length(), arrival=path.t_goal,
+               vertices=len(run["path"]), top_speed=top,
                max_turn_deg=max_turn_angle(path),
-               fine_grid=fine_grid_check(scenario, path),
+               fine_grid=grid,
                certify={"certified": cert.certified, "reason": cert.reason,
                         "t_fail": cert.t_fail, "obstacle": cert.obstacle,
                         "clearance": cert.clearance, "evaluations": cert.evaluations})
@@ -561,7 +584,8 @@ def markdown_table(rows):
     for r in rows:
         n = r["runs"]
         lines.append(
-            f"| {r['planner']} + simplify | {r['budget']:g} | {r['success']}/{n} "
+            f"| {LABELS.get(r['planner'], r['planner'] + ' + simplify')} "
+            f"| {r['budget']:g} | {r['success']}/{n} "
             f"| {r['fine_grid_clear']}/{n} | {r['certified']}/{n} "
             f"| {f(r['median_length'], '.4f')} | {f(r['best_length'], '.4f')} "
             f"| {f(r['median_arrival'], '.2f')} | {r['median_plan_time']:.3f} "
@@ -580,7 +604,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.worker:
         name, seed, budget = args.worker
-        print(json.dumps(run_worker(name, int(seed), float(budget))))
+        run = run_ours(int(seed)) if name == "ours" else run_worker(name, int(seed),
+                                                                     float(budget))
+        print(json.dumps(run))
         return
     scenario = paper_scenario()
     # The workers trust their box table; check it once here (outside their timings).

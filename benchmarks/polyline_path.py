@@ -2,9 +2,9 @@
 
 OMPL (``bench_ompl.py``) plans in ``(x, y, t)`` and returns its path as a list of vertices
 joined by straight segments.  :class:`PolylinePath` gives that list the few things a checker
-needs: positions at any time, a bound on speed and the length.  It depends on numpy only,
-so the package's path-family interface can wrap it (and ``certify`` can check OMPL's paths)
-without OMPL installed.
+needs: positions at any time, a bound on speed and the length.  It needs no OMPL:
+:class:`PolylineFamily` presents it through the package's path-family interface, so
+``certify`` checks OMPL's paths exactly as it checks ours.
 
 Conventions (those of ``ellipse_planner.SplinePath``): the robot starts at the first vertex
 at ``t[0]``, moves at constant velocity along each segment, reaches the last vertex at the
@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PolylinePath"]
+from ellipse_planner import PathFamily
+
+__all__ = ["PolylineFamily", "PolylinePath"]
 
 
 class PolylinePath:
@@ -104,3 +106,32 @@ class PolylinePath:
     def __repr__(self):
         return (f"PolylinePath({self.t.size} vertices, length {self.length():.4f}, "
                 f"t_goal {self.t_goal:.3f} s)")
+
+
+class PolylineFamily(PathFamily):
+    """A :class:`PolylinePath` as a path family with no free parameters, for ``certify``.
+
+    ``n_free = 0``: every ``x`` is the empty vector, and ``positions`` is the polyline
+    whatever it is.  ``t_goal`` is the polyline's arrival, so ``certify`` proves the path on
+    ``[0, t_goal]`` and the wait at the goal on ``[t_goal, horizon]``.
+    """
+
+    n_free = 0
+
+    def __init__(self, polyline):
+        self.polyline = polyline
+        self.start, self.goal = polyline.start, polyline.goal
+        self.t_goal = max(polyline.t_goal, 1e-9)
+
+    def bounds(self, domain):
+        return []
+
+    def positions(self, x, t):
+        rows = self.check_x(x).shape[0]
+        return np.broadcast_to(self.polyline.positions(t), (rows, np.size(t), 2)).copy()
+
+    def speed_bound(self, x):
+        return np.full(self.check_x(x).shape[0], self.polyline.speed_bound())
+
+    def length(self, x):
+        return np.full(self.check_x(x).shape[0], self.polyline.length())

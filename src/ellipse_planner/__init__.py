@@ -31,8 +31,10 @@ from .minimizers import MINIMIZERS, de_minimize, get_minimizer, register_minimiz
 from .objective import Objective
 from .paths import (
     PATH_FAMILIES,
+    BSplinePath,
     PathFamily,
     SplinePath,
+    bspline_path,
     get_path,
     paper_path,
     register_path_family,
@@ -65,6 +67,7 @@ from .scenario import (
 
 __all__ = [
     "AreaEstimate",
+    "BSplinePath",
     "Certificate",
     "Conservativeness",
     "MINIMIZERS",
@@ -81,6 +84,7 @@ __all__ = [
     "Sinusoid",
     "SplinePath",
     "Table",
+    "bspline_path",
     "certify",
     "certify_best",
     "conservativeness",

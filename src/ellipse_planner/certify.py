@@ -64,7 +64,8 @@ class Certificate(NamedTuple):
     reason : str
         ``"certified"``; ``"collision"`` when the path is proved to be inside a safe set at
         some time (it enters at about ``t_fail``); ``"unresolved"`` when no time was proved
-        inside but the clearance could not be proved positive (a path grazing a box).
+        inside but the clearance could not be proved positive (a path grazing a box);
+        ``"speed limit"`` when the path's speed bound exceeds ``v_max``.
     obstacle : str or None
         Name of the obstacle at ``t_fail``.
     clearance : float
@@ -84,7 +85,7 @@ class Certificate(NamedTuple):
 
 
 def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
-            max_evaluations=2_000_000, safe_set="box"):
+            max_evaluations=2_000_000, safe_set="box", v_max=None):
     """Prove a path collision-free against the scenario's safe sets on ``[0, horizon]``.
 
     Parameters
@@ -107,6 +108,9 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     safe_set : str or SafeSet
         Prove the path clear of this safe set (:mod:`ellipse_planner.safe_sets`) instead of
         the paper's box; every registered one contains the exact uncertain set.
+    v_max : float, optional
+        Speed limit [length/s]: a path whose speed bound (the family's ``speed_bound``, valid
+        on the whole interval) exceeds it is not certified (reason ``"speed limit"``).
 
     Returns
     -------
@@ -123,6 +127,8 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
     x = x[0]
     v_path = float(path.speed_bound(x[None, :])[0])
+    if v_max is not None and not v_path <= positive("v_max", v_max):
+        return Certificate(False, 0.0, None, "speed limit", -np.inf, 0)
     obstacles = scenario.obstacles
     speeds = np.array([np.hypot(o.x.speed_bound(), o.y.speed_bound()) for o in obstacles])
     # The path to t_goal, then (if the horizon is later) the wait at the goal, where the
@@ -188,7 +194,7 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     return Certificate(True, None, None, "certified", clearance, evaluations)
 
 
-def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10):
+def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10, v_max=None):
     """The repair step: the best sampled-safe candidate that :func:`certify` proves safe.
 
     Parameters
@@ -203,6 +209,8 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
         ``path`` and ``safe_set`` are what is certified (with no margin).
     n_certify : int
         How many sampled-safe candidates to try at most.
+    v_max : float, optional
+        Speed limit passed to :func:`certify`.
 
     Returns
     -------
@@ -216,7 +224,8 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
     safe = pop[objective.collisions(pop) == 0]
     _, first = np.unique(safe, axis=0, return_index=True)
     for cand in safe[np.sort(first)][:n_certify]:
-        c = certify(scenario, cand, path=objective.path, safe_set=objective.safe_set)
+        c = certify(scenario, cand, path=objective.path, safe_set=objective.safe_set,
+                    v_max=v_max)
         if c.certified:
             return cand, c
     return None, None

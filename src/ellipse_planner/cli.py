@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from .minimizers import MINIMIZERS
+from .objective import COSTS
 from .paths import PATH_FAMILIES
 from .robustness import PERTURBATIONS
 from .safe_sets import SAFE_SETS
@@ -97,6 +98,17 @@ def _int_at_least(minimum):
     return parse
 
 
+def _positive_float(text):
+    """argparse type: a finite float in ``(0, MAX_MAGNITUDE]``."""
+    try:
+        value = _nonneg_float(text)
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(str(exc).replace(">= 0", "> 0")) from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {_clip(text)})")
+    return value
+
+
 _seed = _int_at_least(0)
 _positive_int = _int_at_least(1)
 
@@ -134,6 +146,19 @@ def _add_planning_options(p):
     p.add_argument("--minimizer", choices=tuple(MINIMIZERS), default="ga",
                    help="optimiser: the MATLAB-faithful GA (default) or scipy's "
                         "differential evolution")
+    p.add_argument("--order", type=_int_at_least(1), default=4, metavar="N",
+                   help="--path bspline: spline order (degree + 1, >= 2; default 4, cubic)")
+    p.add_argument("--control-points", type=_int_at_least(1), default=7, metavar="M",
+                   help="--path bspline: control points, start and goal included "
+                        "(>= the order; default 7)")
+    p.add_argument("--free-arrival", action="store_true",
+                   help="--path bspline: the arrival time is a decision variable, bounded "
+                        "by the horizon (default: arrive at 7 s)")
+    p.add_argument("--v-max", type=_positive_float, default=None, metavar="V",
+                   help="speed limit [length/s], proved on the whole interval")
+    p.add_argument("--objective", choices=COSTS, default=None,
+                   help="what to minimise: the paper's PL + CF + ||x|| (default for --path "
+                        "paper), the path length (default otherwise) or the arrival time")
     _add_safe_set_option(p)
 
 
@@ -181,8 +206,28 @@ def _plan_options(args, scenario):
     """Keyword arguments of ``plan`` from the command line."""
     from .paths import get_path
 
+    if args.path == "bspline":
+        family = get_path("bspline", scenario, order=args.order,
+                          control_points=args.control_points, free_arrival=args.free_arrival)
+    else:
+        for flag, value, default in (("--order", args.order, 4),
+                                     ("--control-points", args.control_points, 7),
+                                     ("--free-arrival", args.free_arrival, False)):
+            if value != default:
+                raise ValueError(f"{flag} needs --path bspline (the paper's family is fixed)")
+        family = get_path(args.path, scenario)
     return dict(mode=args.mode, safe_set=args.safe_set, minimizer=args.minimizer,
-                path=get_path(args.path, scenario))
+                path=family, cost=args.objective, v_max=args.v_max)
+
+
+def path_samples(path, x, dt=0.01):
+    """Rows ``[t, x, y]`` of a path every ``dt`` [s] from 0 to its arrival, the last row
+    exactly at the arrival: the path for tools that do not read this package."""
+    t_goal = float(path.arrival_time(np.asarray(x)[None])[0])
+    t = np.arange(0.0, t_goal, dt)
+    t = np.append(t[t < t_goal - 1e-9], t_goal)
+    pos = path.positions(np.asarray(x)[None], t)[0]
+    return np.column_stack([t, pos]).tolist()
 
 
 def _plan(args):
@@ -207,6 +252,9 @@ def _plan(args):
             "fun": res.fun,
             "path_length": res.path_length,
             "t_goal": res.t_goal,
+            "speed_bound": res.speed_bound,
+            "v_max": args.v_max,
+            "objective": res.cost,
             "collisions": int(res.collisions),
             "max_obstacle_function": res.max_obstacle_function,
             "certified": bool(res.certified),
@@ -218,6 +266,8 @@ def _plan(args):
             "seconds": seconds,
             "success": bool(res.success),
             "message": res.message,
+            "samples": (path_samples(options["path"], res.x)
+                        if np.all(np.isfinite(res.x)) else None),
         }
         _print_json(out)
     else:

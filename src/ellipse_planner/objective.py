@@ -34,11 +34,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import nonneg
-from .paths import resolve_path, time_grid
+from .checks import nonneg, positive
+from .paths import SplinePath, resolve_path, time_grid
 from .safe_sets import get_safe_set
 
-__all__ = ["Objective"]
+__all__ = ["COSTS", "SPEED_PENALTY", "Objective"]
+
+#: What the fitness minimises besides CF: the paper's ``PL + ||[X, Y]||``, the path length
+#: alone, or the arrival time.
+COSTS = ("paper", "length", "time")
+#: Fitness added per [length/s] of speed bound above ``v_max`` (plus 1, one sample's CF).
+SPEED_PENALTY = 10.0
 
 _CHUNK = 32  # samples per pruning chunk (one uint32 of bits)
 _BITS = np.uint32
@@ -79,10 +85,17 @@ class Objective:
     Call it with a population ``x`` of shape ``(P, n_free)`` to get the fitness ``(P,)``.
     """
 
-    def __init__(self, scenario, path=None, *, dt=0.01, margin=0.0, safe_set="box"):
+    def __init__(self, scenario, path=None, *, dt=0.01, margin=0.0, safe_set="box", cost=None,
+                 v_max=None):
         path = resolve_path(scenario, path)
         margin = float(nonneg("margin", margin))
         self.scenario, self.path, self.margin = scenario, path, margin
+        if cost is None:
+            cost = "paper" if isinstance(path, SplinePath) else "length"
+        if cost not in COSTS:
+            raise ValueError(f"cost must be one of {COSTS} (got {cost!r})")
+        self.cost = cost
+        self.v_max = None if v_max is None else positive("v_max", v_max)
         self.safe_set = get_safe_set(safe_set)
         self.t = time_grid(path.t_goal, dt)  # [s]
         self.dt = float(dt)
@@ -177,10 +190,27 @@ class Objective:
         box the paper's ``min(a_rb - |u|, b_rb - |v|)``), shape ``(P, O, T)``."""
         px, py = self._xy(self.path.check_x(x))
         T = self.t.size
-        o = np.arange(len(self.scenario.obstacles))[None, :, None]
-        ti = np.arange(T)[None, None, :]
-        u, v = self.grid.body(px[:, None, :T], py[:, None, :T], o, ti)
+        return self.values_at(px[:, :T], py[:, :T])
+
+    def values_at(self, px, py):
+        """Every obstacle's value at positions ``(P, T)`` [length] on the time grid ``t``:
+        ``(P, O, T)``, positive inside (what :meth:`obstacle_values` gives for a path)."""
+        # Slices, not index arrays: every obstacle at every sample, as views (fast).
+        o, ti = slice(None), slice(0, self.t.size)
+        u, v = self.grid.body(np.asarray(px)[:, None, :], np.asarray(py)[:, None, :], o, ti)
         return self.grid.values(u, v, o, ti)
+
+    def values_and_gradient_at(self, px, py):
+        """Like :meth:`values_at` for one path's positions ``(n,)`` at the first ``n`` samples
+        of ``t``, with the gradient of each value with respect to the position: ``(O, n)``
+        and ``(O, n, 2)`` [1]."""
+        o, ti = slice(None), slice(0, np.size(px))
+        g = self.grid
+        u, v = g.body(np.asarray(px)[None, :], np.asarray(py)[None, :], o, ti)
+        val, du, dv = self.safe_set.values_and_gradient(g, u, v, o, ti)
+        c, s = g.cos[o, ti], g.sin[o, ti]
+        # u = dx c + dy s, v = dy c - dx s
+        return val, np.stack([du * c - dv * s, du * s + dv * c], axis=-1)
 
     def obstacle_function(self, x):
         """The obstacle function ``f(t)`` ``(P, T)``: max over obstacles (``-inf`` if none)."""
@@ -256,11 +286,25 @@ class Objective:
                                             ci[r] * _CHUNK + j)
 
     def __call__(self, x):
-        """Paper fitness ``PL + CF + ||[X, Y]||`` for a population ``(P, n_free)``."""
+        """Fitness for a population ``(P, n_free)``: the paper's ``PL + CF + ||[X, Y]||``,
+        or ``length + CF`` / ``arrival time + CF`` (``cost``), plus the speed penalty."""
         x = self.path.check_x(x)
         px, py = self._xy(x)
         cf = self._collisions(x, px, py)
-        return self.path_length(x) + cf + np.sqrt(np.einsum("pi,pi->p", x, x))
+        if self.cost == "paper":
+            fit = self.path_length(x) + cf + np.sqrt(np.einsum("pi,pi->p", x, x))
+        elif self.cost == "length":
+            fit = self.path_length(x) + cf
+        else:
+            fit = self.path.arrival_time(x) + cf
+        return fit + self.speed_penalty(x)
+
+    def speed_penalty(self, x):
+        """``0`` within ``v_max``, else ``1 + SPEED_PENALTY * (speed bound - v_max)`` ``(P,)``."""
+        if self.v_max is None:
+            return 0.0
+        excess = self.path.speed_bound(x) - self.v_max
+        return np.where(excess > 0, 1.0 + SPEED_PENALTY * excess, 0.0)
 
     def report(self, x):
         """Everything about one path ``x`` (n_free,): a dict of numbers for humans and JSON.
@@ -277,6 +321,7 @@ class Objective:
         return {
             "fun": float(self(x)[0]),
             "path_length": float(self.path_length(x)[0]),
+            "speed_bound": float(self.path.speed_bound(x)[0]),
             "collisions": int(self.collisions(x)[0]),
             "max_obstacle_function": f_max,
             "t_max_obstacle_function": t_max,

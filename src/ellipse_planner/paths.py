@@ -39,8 +39,10 @@ from scipy.interpolate import BSpline
 
 __all__ = [
     "PATH_FAMILIES",
+    "BSplinePath",
     "PathFamily",
     "SplinePath",
+    "bspline_path",
     "check_horizon",
     "domain_bounds",
     "get_path",
@@ -292,14 +294,249 @@ class SplinePath(PathFamily):
         return np.hypot(d[:, 0], d[:, 1]).max(axis=1)
 
 
+class BSplinePath(PathFamily):
+    """Clamped B-splines from ``start`` to ``goal`` with a fixed or free arrival time.
+
+    ``p(t) = sum_i P_i B_i(t / T)`` on the clamped uniform knot vector of ``order`` ``k`` on
+    ``[0, 1]`` (``k`` knots at 0 and at 1, the rest equally spaced), so ``P_0 = start`` and
+    ``P_{n-1} = goal`` are the path's ends and the robot reaches the goal at the arrival time
+    ``T``, then waits there.  The free parameters are the interior control points
+    ``P_1 .. P_{n-2}`` [length], bounded to the domain, and, with ``free_arrival``, ``T``
+    itself [s] as the last parameter, bounded by ``[t_min, t_goal]``.
+
+    Beyond the paper (§4 uses order 2 on a fixed unclamped basis, :class:`SplinePath`): any
+    order and number of control points, C^(k-2) smooth paths, free timing.
+
+    Parameters
+    ----------
+    order : int
+        ``k`` >= 2 (degree ``k - 1``; 4 is cubic).  Order 1 would jump between control points.
+    control_points : int
+        ``n``, all control points including the start and the goal: ``n >= max(k, 3)``.
+    start, goal : (float, float)
+        [length].
+    t_goal : float
+        The arrival time [s] (fixed arrival), or its upper bound (free arrival).
+    free_arrival : bool
+        Make ``T`` a decision variable in ``[t_min, t_goal]``.
+    t_min : float, optional
+        Lower bound of a free arrival [s]; default ``t_goal / 20``.
+
+    Notes
+    -----
+    Velocity is a B-spline of order ``k - 1`` with control points
+    ``Q_i = (k - 1) (P_{i+1} - P_i) / (u_{i+k} - u_{i+1}) / T``; by the convex-hull property
+    ``max_i |Q_i|`` bounds the speed on the whole interval (:meth:`speed_bound`), the bound a
+    speed limit and :func:`~ellipse_planner.certify.certify` use.
+    """
+
+    def __init__(self, order=4, control_points=6, *, start=(0.0, 0.0), goal=(1.0, 1.0),
+                 t_goal=7.0, free_arrival=False, t_min=None):
+        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 2:
+            raise ValueError(f"order must be an integer >= 2 (got {order!r}; order 1 would "
+                             f"jump between control points)")
+        n = control_points
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 3:
+            raise ValueError(f"control_points must be an integer >= 3, start and goal "
+                             f"included (got {control_points!r})")
+        if n < order:
+            raise ValueError(f"control_points must be >= the order: a clamped spline of order "
+                             f"{order} needs at least {order} control points (got {n})")
+        self.order, self.degree, self.n_control = int(order), int(order) - 1, int(n)
+        self.start = np.asarray(start, dtype=float)
+        self.goal = np.asarray(goal, dtype=float)
+        for name, pt in (("start", self.start), ("goal", self.goal)):
+            if pt.shape != (2,) or not np.all(np.isfinite(pt)):
+                raise ValueError(f"{name} must be a finite (x, y) pair (got {pt!r})")
+        if not (np.isfinite(t_goal) and t_goal > 0):
+            raise ValueError(f"t_goal must be a finite time > 0 [s] (got {t_goal!r})")
+        self.t_goal = float(t_goal)
+        self.free_arrival = bool(free_arrival)
+        self.t_min = self.t_goal / 20 if t_min is None else float(t_min)
+        if self.free_arrival and not 0 < self.t_min < self.t_goal:
+            raise ValueError(f"t_min must be in (0, t_goal = {self.t_goal:g}) s (got {t_min!r})")
+        k = self.order
+        inner = np.linspace(0.0, 1.0, n - k + 2)[1:-1]
+        self.knots = np.r_[np.zeros(k), inner, np.ones(k)]  # in normalised time s = t / T
+        self.n_free = 2 * (n - 2) + int(self.free_arrival)
+        # Per knot span, the k basis functions that are non-zero there as polynomials of the
+        # offset into the span (exact up to rounding): a fast evaluation at any times.
+        self._breaks = np.unique(self.knots)
+        spans = self._breaks.size - 1
+        self._poly = np.empty((spans, k, k))
+        for j in range(spans):
+            u = np.linspace(0.0, self._breaks[j + 1] - self._breaks[j], k + 1)[:k]
+            dense = BSpline.design_matrix(self._breaks[j] + u, self.knots, self.degree).toarray()
+            self._poly[j] = np.linalg.solve(np.vander(u, k, increasing=True), dense[:, j:j + k])
+        # Length: the polyline through 2049 equally spaced s (and 1025), one Richardson step.
+        self._len_basis_t = np.ascontiguousarray(BSpline.design_matrix(
+            np.linspace(0.0, 1.0, 2049), self.knots, self.degree).toarray().T)  # (n, 2049)
+
+    def __repr__(self):
+        timing = (f"arrival in [{self.t_min:g}, {self.t_goal:g}] s" if self.free_arrival
+                  else f"arrival at {self.t_goal:g} s")
+        return (f"BSplinePath(order={self.order}, control_points={self.n_control}, {timing}, "
+                f"start={tuple(self.start.tolist())}, goal={tuple(self.goal.tolist())})")
+
+    def _local(self, s):
+        """First non-zero basis index ``(S,)`` and the ``k`` values ``(S, k)`` at ``s``."""
+        s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, 1.0)
+        j = np.clip(np.searchsorted(self._breaks, s, side="right") - 1, 0,
+                    self._breaks.size - 2)
+        u = s - self._breaks[j]
+        # Horner's rule on the span's polynomials: vals = sum_m u^m C[j, m, :]
+        coef = self._poly[j]  # (S, k, k): [power, function]
+        vals = coef[:, -1].copy()
+        for m in range(self.order - 2, -1, -1):
+            vals *= u[:, None]
+            vals += coef[:, m]
+        return j, vals
+
+    def _basis(self, s):
+        """Dense basis ``(S, n)`` at normalised times ``s`` in [0, 1]."""
+        first, vals = self._local(s)
+        out = np.zeros((first.size, self.n_control))
+        np.put_along_axis(out, first[:, None] + np.arange(self.order), vals, axis=1)
+        return out
+
+    def basis_at(self, s):
+        """Dense basis ``(S, n)`` at normalised times ``s`` in [0, 1] (clipped)."""
+        return self._basis(s)
+
+    def basis_derivative_at(self, s):
+        """``d/ds`` of every basis function at ``s``, ``(S, n)``."""
+        s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, 1.0)
+        j = np.clip(np.searchsorted(self._breaks, s, side="right") - 1, 0,
+                    self._breaks.size - 2)
+        u = s - self._breaks[j]
+        k = self.order
+        powers = np.arange(1, k)
+        dvals = np.einsum("sm,sml->sl", powers * u[:, None] ** (powers - 1),
+                          self._poly[j][:, 1:]) if k > 1 else np.zeros((s.size, 1))
+        out = np.zeros((s.size, self.n_control))
+        np.put_along_axis(out, j[:, None] + np.arange(k), dvals, axis=1)
+        return out
+
+    def derivative_factors(self):
+        """``c_i = (k - 1) / (u_{i+k} - u_{i+1})``: velocity control points are
+        ``c_i (P_{i+1} - P_i) / T``."""
+        k = self.order
+        return (k - 1) / (self.knots[k:k + self.n_control - 1] - self.knots[1:self.n_control])
+
+    def length_and_gradient(self, pts):
+        """:meth:`length` of one control polygon ``(n, 2)`` and its gradient ``(n, 2)``."""
+        curve = self._len_basis_t.T @ pts  # (S, 2)
+        total, grad = 0.0, np.zeros_like(curve)
+        for step, weight in ((1, 4.0 / 3.0), (2, -1.0 / 3.0)):
+            sub = curve[::step]
+            d = np.diff(sub, axis=0)
+            n = np.hypot(d[:, 0], d[:, 1])
+            total += weight * float(n.sum())
+            e = d / np.where(n > 0, n, 1.0)[:, None]
+            g = np.zeros_like(sub)
+            g[1:] += e
+            g[:-1] -= e
+            grad[::step] += weight * g
+        return total, self._len_basis_t @ grad
+
+    def bounds(self, domain):
+        """Interior control points inside the domain; ``T`` in ``[t_min, t_goal]``."""
+        xmin, xmax, ymin, ymax = domain
+        m = self.n_control - 2
+        out = [(xmin, xmax)] * m + [(ymin, ymax)] * m
+        if self.free_arrival:
+            out.append((self.t_min, self.t_goal))
+        return out
+
+    def control_polygon(self, x):
+        """All control points ``(P, n, 2)`` [length], start and goal included."""
+        x = self.check_x(x)
+        m = self.n_control - 2
+        inner = np.stack([x[:, :m], x[:, m:2 * m]], axis=-1)  # (P, m, 2)
+        ends = np.broadcast_to(self.start, (x.shape[0], 1, 2)), \
+            np.broadcast_to(self.goal, (x.shape[0], 1, 2))
+        return np.concatenate([ends[0], inner, ends[1]], axis=1)
+
+    def arrival_time(self, x):
+        x = self.check_x(x)
+        return x[:, -1].copy() if self.free_arrival else np.full(x.shape[0], self.t_goal)
+
+    def linear_basis(self, t):
+        """The basis at times ``t`` when the arrival is fixed; ``None`` when it is free."""
+        if self.free_arrival:
+            return None
+        return self._basis(np.asarray(t, dtype=float) / self.t_goal)
+
+    def coefficients(self, x):
+        """Offsets of the control points from the start ``(P, 2, n)`` (``linear_basis``)."""
+        return (self.control_polygon(x) - self.start).transpose(0, 2, 1)
+
+    def positions(self, x, t):
+        pts = self.control_polygon(x)  # (P, n, 2)
+        t = np.asarray(t, dtype=float).ravel()
+        if not self.free_arrival:
+            return np.einsum("tn,pna->pta", self._basis(t / self.t_goal), pts)
+        T = self.arrival_time(x)
+        # Each path is a polynomial in the offset u into each knot span: coefficients
+        # A[p, j, m] = sum_l C[j, m, l] P[p, j + l] (P, J, k, 2), then Horner's rule per sample.
+        k, spans = self.order, self._poly.shape[0]
+        local = pts[:, np.arange(spans)[:, None] + np.arange(k)]  # (P, J, k, 2)
+        coef = np.einsum("jml,pjla->pjma", self._poly, local).reshape(-1, k, 2)
+        sn = np.clip((t[None, :] / T[:, None]).ravel(), 0.0, 1.0)
+        j = np.clip(np.searchsorted(self._breaks, sn, side="right") - 1, 0, spans - 1)
+        u = (sn - self._breaks[j])[:, None]
+        a = coef[np.repeat(np.arange(pts.shape[0]) * spans, t.size) + j]  # (P T, k, 2)
+        out = a[:, -1]
+        for m in range(k - 2, -1, -1):
+            out = out * u + a[:, m]
+        out[sn >= 1.0] = self.goal  # waiting: exactly the goal, not a rounding of it
+        return out.reshape(pts.shape[0], t.size, 2)
+
+    def derivative_control_points(self, x):
+        """Control points of the velocity ``(P, n - 1, 2)`` [length/s] (class Notes)."""
+        pts = self.control_polygon(x)
+        k = self.order
+        span = self.knots[k:k + self.n_control - 1] - self.knots[1:self.n_control]
+        q = (k - 1) * np.diff(pts, axis=1) / span[None, :, None]
+        return q / self.arrival_time(x)[:, None, None]
+
+    def speed_bound(self, x):
+        """``max_i |Q_i|``: a bound on the speed over the whole interval [length/s]."""
+        return np.hypot(*self.derivative_control_points(x).transpose(2, 0, 1)).max(axis=1)
+
+    def length(self, x):
+        """Path length [length]: the polyline through 2049 points of the curve, extrapolated
+        with the 1025-point one (Richardson: the polyline's error is ``O(h^2)``); accurate to
+        about 1e-9 for the smooth paths here."""
+        # (contiguous operands: matmul on strided views falls off BLAS and is 100x slower)
+        pts = np.ascontiguousarray(np.moveaxis(self.control_polygon(x), 2, 0))  # (2, P, n)
+        px, py = pts @ self._len_basis_t
+        fine = np.hypot(np.diff(px, axis=1), np.diff(py, axis=1)).sum(axis=1)
+        coarse = np.hypot(np.diff(px[:, ::2], axis=1), np.diff(py[:, ::2], axis=1)).sum(axis=1)
+        return fine + (fine - coarse) / 3.0
+
+
 def paper_path(scenario):
     """The paper's family (:meth:`SplinePath.paper`) with the scenario's start and goal."""
     return SplinePath.paper(start=scenario.start, goal=scenario.goal)
 
 
+def bspline_path(scenario, *, order=4, control_points=6, free_arrival=True, t_goal=None,
+                 t_min=None):
+    """A :class:`BSplinePath` for the scenario: its start and goal, arrival by its horizon.
+
+    ``t_goal`` defaults to the horizon with a free arrival and to the paper's 7 s (or the
+    horizon, if earlier) with a fixed one.
+    """
+    if t_goal is None:
+        t_goal = scenario.horizon if free_arrival else min(7.0, scenario.horizon)
+    return BSplinePath(order, control_points, start=scenario.start, goal=scenario.goal,
+                       t_goal=t_goal, free_arrival=free_arrival, t_min=t_min)
+
+
 #: Path families by name: ``name -> factory(scenario, **options) -> PathFamily``.  The
 #: command line's ``--path`` choices read this.
-PATH_FAMILIES = {"paper": paper_path}
+PATH_FAMILIES = {"paper": paper_path, "bspline": bspline_path}
 
 
 def register_path_family(name, factory):

@@ -54,13 +54,54 @@ from .certify import certify, certify_best
 from .checks import check_count, nonneg
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
-from .paths import resolve_path
+from .paths import BSplinePath, resolve_path
+from .refine import fit_to_samples, refine, space_time_seed
 from .safe_sets import get_safe_set
 
 __all__ = ["DEFAULT_MARGIN", "MODES", "plan"]
 
 DEFAULT_MARGIN = 0.004  # [length] box growth used while optimising (mode "certified")
+REFINE_MARGIN = 0.003   # [length] the same for the refined smooth families (tight paths)
 MODES = ("certified", "paper")
+N_REFINE = 3  # best distinct population members refined locally (smooth families)
+LATTICE_H, LATTICE_DT = 0.025, 0.05  # lattice spacing [length] and step [s], +-20 % jitter
+
+
+def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
+    """One attempt for a smooth family: lattice seed, else minimizer; refine; certify.
+
+    Returns ``(x or None, certificate or None, minimizer result or None)``.
+    """
+    path, v_max = obj.path, obj.v_max
+    domain = scenario.domain
+    cands = []
+    if seed == "lattice":
+        # Without a speed limit the lattice moves at most 4x the straight line's mean speed.
+        v_lat = v_max if v_max is not None else 4.0 * float(
+            np.hypot(*(path.goal - path.start))) / path.t_goal
+        jitter = 1.0 + 0.2 * gen.uniform(-1.0, 1.0, size=2)
+        rows = space_time_seed(obj, v_max=v_lat, h=LATTICE_H * jitter[0],
+                               dt=LATTICE_DT * jitter[1])
+        if rows is not None:
+            cands.append(refine(obj, fit_to_samples(path, rows, domain), v_max=v_max))
+            chosen, cert = certify_best(scenario, np.array(cands), obj(np.array(cands)), obj,
+                                        n_certify=n_certify, v_max=v_max)
+            if chosen is not None:
+                return chosen, cert, None
+    res = fmin(obj, path.bounds(domain), rng=gen, **options)
+    pop, pop_fun = result_population(res)
+    order = np.argsort(pop_fun, kind="stable")
+    top = []
+    for x in pop[order]:
+        if not any(np.allclose(x, y, rtol=0, atol=1e-6) for y in top):
+            top.append(x)
+        if len(top) == N_REFINE:
+            break
+    cands += [refine(obj, x, v_max=v_max) for x in top]
+    allc = np.vstack([np.array(cands), pop])
+    chosen, cert = certify_best(scenario, allc, obj(allc), obj, n_certify=n_certify,
+                                v_max=v_max)
+    return chosen, cert, res
 
 
 def _generator(rng):
@@ -75,7 +116,7 @@ def _generator(rng):
 
 def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=None,
          max_attempts=3, n_certify=10, safe_set="box", n_starts=1, minimizer="ga",
-         **options):
+         cost=None, v_max=None, seed=None, **options):
     """Plan a path through the scenario's moving uncertain ellipses (paper §4).
 
     Parameters
@@ -108,6 +149,20 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     minimizer : str or callable
         A name in :data:`~ellipse_planner.minimizers.MINIMIZERS` (``"ga"``, the default, or
         ``"de"``) or any callable with the minimizer contract.
+    cost : {"paper", "length", "time"}, optional
+        What the fitness minimises besides CF (:data:`~ellipse_planner.objective.COSTS`):
+        default the paper's ``PL + ||[X, Y]||`` for the paper's family and the length for
+        any other.
+    v_max : float, optional
+        Speed limit [length/s]: penalised while optimising, and a path whose speed bound
+        (over the whole interval) exceeds it is never certified.
+    seed : {"lattice", None}, optional
+        For a :class:`~ellipse_planner.paths.BSplinePath` with a cost other than the paper's:
+        ``"lattice"`` (the default for those) starts from the space-time lattice path
+        (:func:`~ellipse_planner.refine.space_time_seed`, refined locally) and runs the
+        minimizer only when that does not certify; ``None`` always runs the minimizer.  The
+        best few members of the minimizer's population are refined locally too
+        (:func:`~ellipse_planner.refine.refine`).  Ignored for other families.
     **options
         Passed to the minimizer (for the GA: ``population_size``, ``elite_count``,
         ``crossover_fraction``, ``mutation``, ``max_generations``,
@@ -135,12 +190,17 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     n_starts = check_count("n_starts", n_starts, 1)
     max_attempts = check_count("max_attempts", max_attempts, 1)
     n_certify = check_count("n_certify", n_certify, 1)
-    if margin is None:
-        margin = DEFAULT_MARGIN if mode == "certified" else 0.0
-    margin = float(nonneg("margin", margin))
     path = resolve_path(scenario, path)
+    base_obj = Objective(scenario, path, dt=dt, safe_set=safe_set, cost=cost, v_max=v_max)
+    cost, v_max = base_obj.cost, base_obj.v_max
+    refined = isinstance(path, BSplinePath) and cost != "paper" and mode == "certified"
+    if seed not in (None, "lattice"):
+        raise ValueError(f"seed must be 'lattice' or None (got {seed!r})")
+    if margin is None:
+        margin = (REFINE_MARGIN if refined else DEFAULT_MARGIN) if mode == "certified" else 0.0
+    margin = float(nonneg("margin", margin))
     gen = _generator(rng)
-    paper_obj = Objective(scenario, path, dt=dt, safe_set=safe_set)
+    paper_obj = base_obj
     bounds = path.bounds(scenario.domain)
     attempts = 1 if mode == "paper" else max_attempts
     nit = nfev = 0
@@ -154,23 +214,30 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         while True:
             runs += 1
             if m not in objectives:
-                objectives[m] = Objective(scenario, path, dt=dt, margin=m, safe_set=safe_set)
+                objectives[m] = Objective(scenario, path, dt=dt, margin=m, safe_set=safe_set,
+                                          cost=cost, v_max=v_max)
             obj = objectives[m]
-            res = fmin(obj, bounds, rng=gen, **options)
+            if refined:
+                chosen, cert, res = _refined_attempt(scenario, obj, fmin, gen, options,
+                                                     n_certify, "lattice" if seed is None
+                                                     or seed == "lattice" else None)
+            else:
+                res = fmin(obj, bounds, rng=gen, **options)
             nit += int(getattr(res, "nit", 0))
             nfev += int(getattr(res, "nfev", 0))
             if mode == "paper":
                 chosen = res.x
                 cert = certify(scenario, chosen, path=path, safe_set=safe_set)
                 break
-            chosen, cert = certify_best(scenario, *result_population(res), obj,
-                                        n_certify=n_certify)
+            if not refined:
+                chosen, cert = certify_best(scenario, *result_population(res), obj,
+                                            n_certify=n_certify, v_max=v_max)
             if chosen is not None or runs == attempts:
                 break
             m *= 2.0
         if chosen is None:  # certified mode, nothing passed: report the best sampled path
             chosen = res.x
-            cert = certify(scenario, chosen, path=path, safe_set=safe_set)
+            cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max)
         key = (not cert.certified, float(paper_obj(np.asarray(chosen)[None])[0]))
         start_funs.append(np.inf if key[0] else key[1])
         if best is None or key < best[0]:
@@ -181,7 +248,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     success = bool(cert.certified)
     how = f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}"
     name = minimizer if isinstance(minimizer, str) else how.lstrip(".")
-    detail = getattr(res, "message", "")
+    detail = getattr(res, "message", "") if res is not None else "space-time lattice seed, refined"
     if success:
         message = (f"certified collision-free on [0, {scenario.horizon:g}] s "
                    f"(clearance >= {cert.clearance:.2g}); {name}: {detail}")
@@ -198,6 +265,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         t_goal=float(path.arrival_time(np.asarray(chosen)[None])[0]), certified=success,
         certificate=cert, sample_collision_free=sample_ok, nit=nit, nfev=nfev,
         success=success, message=message, history=getattr(res, "history", None), margin=m,
-        mode=mode, safe_set=safe_set.name, minimizer=name, n_starts=n_starts,
+        mode=mode, safe_set=safe_set.name, minimizer=name, cost=cost, v_max=v_max,
+        n_starts=n_starts,
         start_funs=np.array(start_funs), attempts=runs, seconds=time.perf_counter() - t0,
     )

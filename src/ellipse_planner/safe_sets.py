@@ -224,6 +224,17 @@ class SafeSet:
         """Inside the set, for points already inside the rectangle of :meth:`frame`."""
         return self.values(grid, u, v, o, ti) > 0
 
+    def values_and_gradient(self, grid, u, v, o, ti, eps=1e-7):
+        """:meth:`values` and its partial derivatives along ``u`` and ``v`` (body frame).
+
+        Default: central differences with step ``eps`` [length]; a set with a closed form
+        overrides it (the box does).
+        """
+        val = self.values(grid, u, v, o, ti)
+        du = (self.values(grid, u + eps, v, o, ti) - self.values(grid, u - eps, v, o, ti))
+        dv = (self.values(grid, u, v + eps, o, ti) - self.values(grid, u, v - eps, o, ti))
+        return val, du / (2 * eps), dv / (2 * eps)
+
     def clearance(self, obstacle, p, t, margin=0.0):
         """Clearance (minus the margin function, positive outside) of points ``p`` ``(n, 2)``
         at times ``t`` ``(n,)``, and their distance to the nominal centre."""
@@ -264,6 +275,13 @@ class BoxSet(SafeSet):
 
     def inside(self, grid, u, v, o, ti):
         return (np.abs(u) < grid.half_u[o, ti]) & (np.abs(v) < grid.half_v[o, ti])
+
+    def values_and_gradient(self, grid, u, v, o, ti, eps=None):
+        # min(a - |u|, b - |v|): the active side's -sign along its own axis
+        au, av = grid.half_u[o, ti] - np.abs(u), grid.half_v[o, ti] - np.abs(v)
+        side_u = au <= av
+        return (np.minimum(au, av), np.where(side_u, -np.sign(u), 0.0),
+                np.where(side_u, 0.0, -np.sign(v)))
 
     def clearance(self, obstacle, p, t, margin=0.0):
         # The paper's box in the form certify has always used (bit for bit).
@@ -313,6 +331,9 @@ class HullSet(BoxSet):
 
     def clearance(self, obstacle, p, t, margin=0.0):
         return SafeSet.clearance(self, obstacle, p, t, margin)
+
+    def values_and_gradient(self, grid, u, v, o, ti, eps=1e-7):
+        return SafeSet.values_and_gradient(self, grid, u, v, o, ti, eps)
 
     def radius(self, psi, a, b, theta, h, k, theta_bound):
         rho = BoxSet.radius(self, psi, a, b, theta, h, k, theta_bound)
