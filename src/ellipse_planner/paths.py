@@ -506,8 +506,8 @@ class BSplinePath(PathFamily):
 
     def length(self, x):
         """Path length [length]: the polyline through 2049 points of the curve, extrapolated
-        with the 1025-point one (Richardson: the polyline's error is ``O(h^2)``); accurate to
-        about 1e-9 for the smooth paths here."""
+        with the 1025-point one (Richardson: the polyline's error is ``O(h^2)``); exact for
+        order 2 (the knots are among the points), about 1e-7 relative or better otherwise."""
         # (contiguous operands: matmul on strided views falls off BLAS and is 100x slower)
         pts = np.ascontiguousarray(np.moveaxis(self.control_polygon(x), 2, 0))  # (2, P, n)
         px, py = pts @ self._len_basis_t
@@ -521,7 +521,7 @@ def paper_path(scenario):
     return SplinePath.paper(start=scenario.start, goal=scenario.goal)
 
 
-def bspline_path(scenario, *, order=4, control_points=6, free_arrival=True, t_goal=None,
+def bspline_path(scenario, *, order=4, control_points=7, free_arrival=True, t_goal=None,
                  t_min=None):
     """A :class:`BSplinePath` for the scenario: its start and goal, arrival by its horizon.
 

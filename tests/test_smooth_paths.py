@@ -1,0 +1,196 @@
+"""Smooth path families beyond the paper (issue 10): clamped B-splines, free arrival, length
+and time costs, the speed limit, the lattice seed and the local refinement."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.interpolate import BSpline
+
+from ellipse_planner import (
+    BSplinePath,
+    Objective,
+    bspline_path,
+    certify,
+    paper_scenario,
+    plan,
+    robustness,
+)
+from ellipse_planner.cli import main, path_samples
+from ellipse_planner.refine import fit_to_samples, refine, space_time_seed
+
+SC = paper_scenario()
+
+
+@pytest.mark.parametrize(("order", "n"), [(2, 4), (3, 5), (4, 7), (5, 9), (6, 6)])
+def test_clamped_basis_and_positions_match_scipy(order, n):
+    path = BSplinePath(order, n, t_goal=8.0, free_arrival=True)
+    x = np.r_[np.random.default_rng(order).random(2 * (n - 2)), 5.5]
+    t = np.linspace(0.0, 8.0, 501)
+    pts = path.control_polygon(x)[0]
+    ref = np.stack([BSpline(path.knots, pts[:, a], path.degree)(np.clip(t / 5.5, 0, 1))
+                    for a in (0, 1)], axis=-1)
+    np.testing.assert_allclose(path.positions(x, t)[0], ref, atol=1e-12)
+    # Clamped: the ends are the start and the goal, and the robot waits there exactly.
+    np.testing.assert_array_equal(path.positions(x, [0.0])[0, 0], path.start)
+    np.testing.assert_array_equal(path.positions(x, [5.5, 6.0, 8.0])[0], [path.goal] * 3)
+
+
+@pytest.mark.parametrize(("order", "n", "free"), [(4, 7, True), (3, 6, False), (2, 5, True)])
+def test_speed_bound_holds_everywhere_and_length_is_accurate(order, n, free):
+    path = BSplinePath(order, n, t_goal=7.0, free_arrival=free)
+    rng = np.random.default_rng(n)
+    for _ in range(5):
+        x = rng.random(path.n_free)
+        if free:
+            x[-1] = rng.uniform(1.0, 7.0)
+        t = np.linspace(0.0, path.arrival_time(x)[0], 200001)  # the moving part
+        pos = path.positions(x, t)[0]
+        speed = np.hypot(*np.diff(pos, axis=0).T) / np.diff(t)
+        assert speed.max() <= path.speed_bound(x)[0] * (1 + 1e-9)
+        polyline = np.hypot(*np.diff(pos, axis=0).T).sum()
+        assert path.length(x)[0] == pytest.approx(polyline, rel=1e-6)
+
+
+def test_bad_family_options_name_the_option():
+    with pytest.raises(ValueError, match="order must be an integer >= 2"):
+        BSplinePath(1, 5)
+    with pytest.raises(ValueError, match="order must be an integer >= 2"):
+        BSplinePath(0, 5)
+    with pytest.raises(ValueError, match="control_points must be >= the order"):
+        BSplinePath(5, 4)
+    with pytest.raises(ValueError, match="t_min"):
+        BSplinePath(4, 6, t_goal=5.0, free_arrival=True, t_min=6.0)
+    with pytest.raises(ValueError, match="v_max"):
+        Objective(SC, bspline_path(SC), v_max=0.0)
+    with pytest.raises(ValueError, match="v_max"):
+        plan(SC, path=bspline_path(SC), v_max=-1.0)
+    with pytest.raises(ValueError, match="cost must be one of"):
+        Objective(SC, cost="energy")
+    with pytest.raises(ValueError, match=r"t_goal = 12 s.*horizon of 10 s"):
+        plan(SC, path=BSplinePath(4, 6, t_goal=12.0, free_arrival=True))
+
+
+def test_free_arrival_is_bounded_by_the_horizon():
+    path = bspline_path(SC, free_arrival=True)
+    assert path.t_goal == SC.horizon and path.bounds(SC.domain)[-1] == (0.5, 10.0)
+    fixed = bspline_path(SC, free_arrival=False)
+    assert fixed.t_goal == 7.0 and fixed.n_free == 2 * (fixed.n_control - 2)
+
+
+def test_length_and_time_costs():
+    path = bspline_path(SC)
+    x = np.r_[np.linspace(0, 1, 7)[1:-1], np.linspace(0, 1, 7)[1:-1], 4.0]  # the diagonal
+    for cost, expect in (("length", np.sqrt(2)), ("time", 4.0)):
+        obj = Objective(SC, path, cost=cost)
+        cf = obj.collisions(x)[0]
+        assert cf > 0  # the diagonal crosses E3's box
+        assert obj(x)[0] == pytest.approx(expect + cf, rel=1e-9)
+    slow = Objective(SC, path, cost="length", v_max=1.0)
+    fast = x.copy()
+    fast[-1] = 0.5  # sqrt(2) in 0.5 s: the speed bound is far above 1
+    assert slow.speed_penalty(fast)[0] > 1 and slow.speed_penalty(x)[0] == 0
+
+
+def test_certify_refuses_a_path_above_the_speed_limit():
+    path = bspline_path(SC)
+    res = plan(SC, rng=0, path=path, v_max=1.5)
+    v = path.speed_bound(res.x)[0]
+    assert certify(SC, res.x, path=path, v_max=1.5).certified
+    cert = certify(SC, res.x, path=path, v_max=0.5 * v)
+    assert not cert.certified and cert.reason == "speed limit"
+
+
+def test_smooth_plan_is_certified_short_and_robust():
+    path = bspline_path(SC, order=4, control_points=7)
+    res = plan(SC, rng=3, path=path, v_max=1.5)
+    assert res.certified and res.cost == "length" and res.v_max == 1.5
+    assert res.speed_bound <= 1.5 and res.speed_bound == path.speed_bound(res.x)[0]
+    assert np.sqrt(2) < res.path_length < 1.45  # the paper's family cannot go below ~1.52
+    assert 0.5 <= res.t_goal <= SC.horizon
+    assert robustness(SC, res.x, runs=200, rng=0, path=path).collided_runs == 0
+    again = plan(SC, rng=3, path=path, v_max=1.5)
+    np.testing.assert_array_equal(res.x, again.x)
+
+
+def test_lattice_seed_is_a_valid_space_time_polyline():
+    path = bspline_path(SC)
+    obj = Objective(SC, path, margin=0.003)
+    rows = space_time_seed(obj, v_max=1.5)
+    t, xy = rows[:, 0], rows[:, 1:]
+    np.testing.assert_array_equal(xy[0], SC.start)
+    np.testing.assert_array_equal(xy[-1], SC.goal)
+    assert np.all(np.diff(t) > 0) and t[-1] <= SC.horizon
+    speed = np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)
+    assert speed.max() <= 1.5 + 1e-9
+    length = np.hypot(*np.diff(xy, axis=0).T).sum()
+    assert np.sqrt(2) <= length < 1.5
+    x0 = fit_to_samples(path, rows, SC.domain)
+    x1 = refine(obj, x0, v_max=1.5)
+    assert path.length(x1)[0] < path.length(x0)[0]
+    assert obj.collisions(x1)[0] == 0
+
+
+def test_refinement_gradient_matches_finite_differences():
+    # The penalty's gradient is analytic; check it against central differences.
+    from scipy.optimize import check_grad
+
+    path = bspline_path(SC, order=4, control_points=6)
+    obj = Objective(SC, path, margin=0.003)
+    captured = {}
+
+    def spy(fun, x0, args=(), **kw):
+        captured["f"], captured["args"] = fun, args
+        raise StopIteration
+
+    import ellipse_planner.refine as refine_module
+
+    original = refine_module.minimize
+    refine_module.minimize = spy
+    try:
+        with pytest.raises(StopIteration):
+            refine(obj, np.r_[np.random.default_rng(0).random(8) * 0.8 + 0.1, 6.0], v_max=0.3)
+    finally:
+        refine_module.minimize = original
+    f, args = captured["f"], captured["args"]
+    x = np.r_[np.random.default_rng(1).random(8) * 0.8 + 0.1, 5.0]
+    err = check_grad(lambda z: f(z, *args)[0], lambda z: f(z, *args)[1], x, epsilon=1e-7)
+    assert err < 1e-3 * max(1.0, np.linalg.norm(f(x, *args)[1]))
+
+
+def test_cli_bspline_json_has_the_samples(capsys):
+    status = main(["plan", "--path", "bspline", "--free-arrival", "--v-max", "1.5",
+                   "--objective", "length", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert status == 0 and out["certified"] and out["path"] == "bspline"
+    rows = np.array(out["samples"])
+    assert rows[0].tolist() == [0.0, 0.0, 0.0] and rows[-1, 0] == out["t_goal"]
+    assert rows[-1, 1:].tolist() == [1.0, 1.0]
+    assert np.allclose(np.diff(rows[:-1, 0]), 0.01) and 0 < rows[-1, 0] - rows[-2, 0] <= 0.01
+    assert out["speed_bound"] <= 1.5 and out["objective"] == "length"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--path", "bspline", "--order", "0"], "--order: must be >= 1"),
+    (["--path", "bspline", "--order", "1"], "order must be an integer >= 2"),
+    (["--path", "bspline", "--order", "5", "--control-points", "4"],
+     "control_points must be >= the order"),
+    (["--v-max", "0"], "--v-max: must be a finite number > 0"),
+    (["--order", "3"], "--order needs --path bspline"),
+])
+def test_cli_bad_options_give_one_line_errors(capsys, argv, message):
+    try:
+        status = main(["plan", *argv])
+    except SystemExit as exc:  # argparse's own errors
+        status = exc.code
+    err = capsys.readouterr().err
+    assert status == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_path_samples_end_exactly_at_the_arrival():
+    path = bspline_path(SC)
+    x = np.r_[np.linspace(0, 1, 7)[1:-1], np.linspace(0, 1, 7)[1:-1], 4.567]
+    rows = np.array(path_samples(path, x))
+    assert rows[-1, 0] == 4.567 and rows.shape == (458, 3)
