@@ -43,7 +43,7 @@ lab: $(STAMP)
 # Regenerate environment.lock (needs the package index); uv lives in its own venv.
 lock:
 	test -x .venv-lock/bin/uv || ($(PYTHON) -m venv .venv-lock && .venv-lock/bin/pip install --quiet uv)
-	.venv-lock/bin/uv pip compile pyproject.toml --extra dev --extra bench --extra browser \
+	.venv-lock/bin/uv pip compile pyproject.toml --extra dev --extra bench --extra browser --extra cluster \
 	    --generate-hashes \
 	    --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
 	    --no-header --output-file environment.lock
