@@ -5,14 +5,16 @@ of Dynamically Moving Obstacles with Uncertainty".  This module only re-exports 
 names of the core.
 
 The core is the flat set of modules here, in the paper's order: ``geometry`` (§3.1),
-``scenario``, ``paths`` (§2, §4), ``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and
-``minimizers``, ``planner``, ``robustness`` (§4.1), ``cli``; ``checks`` holds the argument
-checks they share.  ``ellipse_planner.studies`` holds what the notebooks compute and
+``scenario`` (and ``gallery``, seeded scenarios beyond the paper's), ``paths`` (§2, §4),
+``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and ``minimizers``, ``planner``,
+``robustness`` (§4.1), ``sweep`` (parameter sweeps on any executor), ``cli``; ``checks`` holds
+the argument checks they share.  ``ellipse_planner.studies`` holds what the notebooks compute and
 ``ellipse_planner.viz`` every figure, slider panel and table; the core imports neither.
 """
 
 from . import ga
 from .certify import Certificate, certify, certify_best
+from .gallery import GALLERY, gallery_scenario, scenario_from_spec
 from .geometry import (
     AreaEstimate,
     Conservativeness,
@@ -61,12 +63,14 @@ from .scenario import (
     load_scenario,
     paper_scenario,
     scenario_from_dict,
+    scenario_to_toml,
 )
 
 __all__ = [
     "AreaEstimate",
     "Certificate",
     "Conservativeness",
+    "GALLERY",
     "MINIMIZERS",
     "Objective",
     "Obstacle",
@@ -89,6 +93,7 @@ __all__ = [
     "ellipse_points",
     "ellipse_signed_distance",
     "ga",
+    "gallery_scenario",
     "get_minimizer",
     "get_path",
     "get_safe_set",
@@ -110,6 +115,8 @@ __all__ = [
     "sample_admissible",
     "scaled_scenario",
     "scenario_from_dict",
+    "scenario_from_spec",
+    "scenario_to_toml",
     "time_grid",
     "uncertain_box",
     "uncertain_set_area",

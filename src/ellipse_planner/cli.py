@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 
+from .gallery import GALLERY
 from .minimizers import MINIMIZERS
 from .paths import PATH_FAMILIES
 from .robustness import PERTURBATIONS
@@ -117,9 +118,14 @@ def _print_json(obj):
     print(json.dumps(_finite_or_null(obj), allow_nan=False))
 
 
+_SCENARIO_HELP = ("the paper's five ellipses (default), a gallery scenario "
+                  f"gallery:NAME[:N[:SEED]] (NAME one of {', '.join(GALLERY)}; N obstacles, "
+                  "layout seed SEED) or a scenario file")
+
+
 def _add_planning_options(p):
-    p.add_argument("--scenario", default="paper", metavar="paper|FILE.toml",
-                   help="the paper's five ellipses (default) or a scenario file")
+    p.add_argument("--scenario", default="paper", metavar="paper|gallery:NAME|FILE.toml",
+                   help=_SCENARIO_HELP)
     p.add_argument("--h", type=_nonneg_float, default=None, metavar="H",
                    help="centre uncertainty along x for every obstacle [length]")
     p.add_argument("--k", type=_nonneg_float, default=None, metavar="K",
@@ -171,10 +177,10 @@ def _parser():
 
 
 def _scenario(args):
-    from .scenario import get_scenario
+    from .gallery import scenario_from_spec
 
     tb = None if args.theta_bound_deg is None else float(np.deg2rad(args.theta_bound_deg))
-    return get_scenario(args.scenario, h=args.h, k=args.k, theta_bound=tb)
+    return scenario_from_spec(args.scenario, h=args.h, k=args.k, theta_bound=tb)
 
 
 def _plan_options(args, scenario):

@@ -4,8 +4,8 @@ An obstacle has fixed semi-axes ``a``, ``b``, a nominal trajectory ``x_N(t)``, `
 ``theta_N(t)`` and uncertainty bounds ``h``, ``k``, ``theta_bound`` (paper §3).  A
 :class:`Scenario` adds the planning problem: domain, start, goal and horizon ``t_expt``.
 :func:`paper_scenario` is the paper's example (§4.1 footnote), :func:`load_scenario` reads a
-scenario from a TOML file, and :func:`get_scenario` picks either and can override the
-uncertainty of every obstacle.
+scenario from a TOML file, :func:`scenario_to_toml` writes one, and :func:`get_scenario` picks
+the paper's or a file's and can override the uncertainty of every obstacle.
 
 Trajectories
 ------------
@@ -94,6 +94,7 @@ The rules:
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 import os
@@ -117,6 +118,7 @@ __all__ = [
     "load_scenario",
     "paper_scenario",
     "scenario_from_dict",
+    "scenario_to_toml",
     "with_uncertainty",
 ]
 
@@ -697,3 +699,95 @@ class _Reader:
             i = int(steep[0])
             self.fail(key, f"changes faster than {limit:g} per second between "
                            f"t[{i}] = {t[i]!r} and t[{i + 1}] = {t[i + 1]!r}")
+
+
+# --- writing scenario files ----------------------------------------------------------------
+
+
+def _toml_number(value):
+    # repr gives the shortest text that reads back to the same float, in a form TOML accepts.
+    return repr(float(value))
+
+
+def _toml_string(text):
+    # JSON's escapes are TOML's, except that TOML also wants DEL escaped.
+    return json.dumps(str(text), ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+def _toml_array(values):
+    return "[" + ", ".join(_toml_number(v) for v in values) + "]"
+
+
+def _exact_degrees(theta_bound):
+    """Degrees ``d`` with ``np.deg2rad(d) == theta_bound`` exactly, the nearest float
+    otherwise (then the file reads back within an ulp or two)."""
+    d = float(np.rad2deg(theta_bound))
+    candidates = [d]
+    for direction in (np.inf, -np.inf):
+        c = d
+        for _ in range(4):
+            c = float(np.nextafter(c, direction))
+            candidates.append(c)
+    exact = [c for c in candidates if float(np.deg2rad(c)) == theta_bound]
+    return exact[0] if exact else d
+
+
+def _toml_sinusoid(s):
+    terms = ", ".join(f"{{ A = {_toml_number(a)}, omega = {_toml_number(w)}, "
+                      f"phi = {_toml_number(p)} }}" for a, w, p in s.terms)
+    return f"{{ c0 = {_toml_number(s.c0)}, terms = [{terms}] }}"
+
+
+def scenario_to_toml(scenario, *, comment=None):
+    """The scenario as the text of a scenario file that :func:`load_scenario` reads back to an
+    equal :class:`Scenario` (obstacle for obstacle, to the last bit).
+
+    Numbers are written with ``repr``, the shortest text that reads back to the same float;
+    angles in [rad] (``c0`` and ``theta``), except the uncertainty ``theta_bound_deg``, which
+    the schema has only in degrees: it is written as a number of degrees that converts back
+    to exactly the same radians when there is one (for ``np.deg2rad`` of any float number of
+    degrees, such as the default 10 degrees), else the nearest.  A common uncertainty goes
+    into ``[uncertainty]``, differing ones into each obstacle.  ``meta["name"]`` and
+    ``meta["description"]`` are kept; ``comment`` (lines of text) goes at the top.
+
+    Raises
+    ------
+    ValueError
+        If an obstacle mixes sinusoids and tables, or its tables have different sample
+        times: a file cannot say that.
+    """
+    lines = [f"# {line}".rstrip() for line in (comment or "").splitlines()]
+    lines.append("# Schema: see the docstring of ellipse_planner.scenario.")
+    for key in ("name", "description"):
+        if key in scenario.meta:
+            lines.append(f"{key} = {_toml_string(scenario.meta[key])}")
+    lines += [f"horizon = {_toml_number(scenario.horizon)}  # [s]",
+              f"start = {_toml_array(scenario.start)}",
+              f"goal = {_toml_array(scenario.goal)}", "", "[domain]"]
+    lines += [f"{key} = {_toml_number(v)}" for key, v in zip(_DOMAIN, scenario.domain,
+                                                              strict=True)]
+    unc = {(o.h, o.k, o.theta_bound) for o in scenario.obstacles}
+    shared = len(unc) == 1
+    if shared:
+        h, k, tb = unc.pop()
+        lines += ["", "[uncertainty]", f"h = {_toml_number(h)}", f"k = {_toml_number(k)}",
+                  f"theta_bound_deg = {_toml_number(_exact_degrees(tb))}"]
+    for i, o in enumerate(scenario.obstacles):
+        lines += ["", "[[obstacle]]", f"name = {_toml_string(o.name)}",
+                  f"a = {_toml_number(o.a)}", f"b = {_toml_number(o.b)}"]
+        if not shared:
+            lines += [f"h = {_toml_number(o.h)}", f"k = {_toml_number(o.k)}",
+                      f"theta_bound_deg = {_toml_number(_exact_degrees(o.theta_bound))}"]
+        coords = (o.x, o.y, o.theta)
+        if all(isinstance(c, Sinusoid) for c in coords):
+            lines += [f"{name} = {_toml_sinusoid(c)}" for name, c in zip(_COORDS, coords,
+                                                                          strict=True)]
+        elif all(isinstance(c, Table) for c in coords) and o.x.t == o.y.t == o.theta.t:
+            lines += ["[obstacle.samples]", f"t = {_toml_array(o.x.t)}"]
+            lines += [f"{name} = {_toml_array(c.values)}" for name, c in zip(_COORDS, coords,
+                                                                              strict=True)]
+        else:
+            raise ValueError(f"obstacle[{i}] ({o.name!r}): a scenario file takes x, y and "
+                             f"theta as three sinusoids or as tables on the same sample "
+                             f"times, not a mix")
+    return "\n".join(lines) + "\n"
