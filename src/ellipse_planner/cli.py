@@ -1,9 +1,10 @@
-"""Command line: ``python -m ellipse_planner {plan,robustness,figures} ...``.
+"""Command line: ``python -m ellipse_planner {plan,robustness,sweep,figures} ...``.
 
 Bad arguments and bad scenario files give a one-line ``error: ...`` on stderr and exit
 status 2; ``plan`` exits 1 when no certified path was found, ``robustness`` when the robust
-path collides in some run.  Ctrl-C prints ``interrupted`` on stderr and exits with status 130
-(128 + SIGINT, what a shell reports for a process killed by Ctrl-C).
+path collides in some run, ``sweep`` when some plan raised (run it again to resume).
+Ctrl-C prints ``interrupted`` on stderr and exits with status 130 (128 + SIGINT, what a shell
+reports for a process killed by Ctrl-C).
 
 ``--h``, ``--k`` and ``--theta-bound-deg`` take a number in ``[0, 1e6]``
 (:data:`ellipse_planner.scenario.MAX_MAGNITUDE`, the bound a scenario file has too).  An
@@ -28,6 +29,7 @@ import time
 
 import numpy as np
 
+from .ga import MUTATIONS
 from .gallery import GALLERY
 from .minimizers import MINIMIZERS
 from .paths import PATH_FAMILIES
@@ -38,6 +40,7 @@ from .scenario import MAX_MAGNITUDE
 __all__ = ["main"]
 
 PROGRESS_EVERY = 25  # generations between progress lines of `plan`
+PROGRESS_SECONDS = 1.0  # [s] least time between progress lines of `sweep`
 
 
 # Every spelling of a negative number that float() reads, "-inf" and "-1e3" included.
@@ -100,6 +103,58 @@ def _int_at_least(minimum):
 
 _seed = _int_at_least(0)
 _positive_int = _int_at_least(1)
+
+
+def _fraction(text):
+    """argparse type: a float in [0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {_clip(text)!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1] (got {_clip(text)})")
+    return value
+
+
+def _one_of(choices):
+    """argparse type: one of ``choices``."""
+
+    def parse(text):
+        if text not in choices:
+            raise argparse.ArgumentTypeError(f"must be one of {', '.join(choices)} "
+                                             f"(got {_clip(text)!r})")
+        return text
+
+    return parse
+
+
+def _list_of(item):
+    """argparse type: comma-separated values of type ``item``, at least one."""
+
+    def parse(text):
+        parts = text.split(",")
+        if any(not p.strip() for p in parts):
+            raise argparse.ArgumentTypeError(f"expected a comma-separated list without empty "
+                                             f"items (got {_clip(text)!r})")
+        return [item(p.strip()) for p in parts]
+
+    return parse
+
+
+def _seed_list(text):
+    """argparse type: seeds as ``0-99``, ``3,5,8`` or both (``0-9,20-29``), in order, each
+    once."""
+    seeds = []
+    for part in _list_of(str)(text):
+        lo, dash, hi = part.partition("-")
+        if dash:
+            first, last = _seed(lo), _seed(hi)
+            if last < first:
+                raise argparse.ArgumentTypeError(f"empty range {_clip(part)!r}")
+            seeds.extend(range(first, last + 1))
+        else:
+            seeds.append(_seed(part))
+    return list(dict.fromkeys(seeds))
 
 
 def _finite_or_null(value):
@@ -167,6 +222,7 @@ def _parser():
                     choices=PERTURBATIONS,
                     help="perturbation model (default constant)")
     rb.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_sweep_parser(sub)
     fig = sub.add_parser("figures", help="regenerate the paper's figures")
     fig.add_argument("--out", default="figures", help="output folder (default: figures/)")
     fig.add_argument("--readme", default=None, metavar="FILE",
@@ -174,6 +230,108 @@ def _parser():
                           "reproduction markers)")
     _add_safe_set_option(fig)
     return parser, sub.choices
+
+
+#: The sweep's planner options: flag -> (plan's keyword, argparse type of one value).
+_SWEEP_OPTIONS = {
+    "--population-size": ("population_size", _int_at_least(2)),
+    "--elite-count": ("elite_count", _int_at_least(0)),
+    "--crossover-fraction": ("crossover_fraction", _fraction),
+    "--mutation": ("mutation", _one_of(MUTATIONS)),
+    "--max-generations": ("max_generations", _positive_int),
+    "--max-stall-generations": ("max_stall_generations", _positive_int),
+    "--n-starts": ("n_starts", _positive_int),
+}
+
+
+def _add_sweep_parser(sub):
+    sw = sub.add_parser(
+        "sweep", help="many plans: scenarios x uncertainty x safe sets x settings x seeds, "
+                      "one CSV row each, resumable",
+        description="Run plan over the Cartesian product of the comma-separated lists below "
+                    "and append one CSV row per plan to --out as it finishes. Rows already "
+                    "in --out are skipped, so running the same command again resumes it. "
+                    "Progress, with an estimate of the time left, goes to stderr.")
+    sw.add_argument("--scenario", type=_list_of(str), default=["paper"],
+                    metavar="SPEC[,SPEC...]", help=_SCENARIO_HELP)
+    sw.add_argument("--seeds", type=_seed_list, default=[0], metavar="0-99[,120,...]",
+                    help="seeds: ranges and single seeds, comma-separated (default 0)")
+    for flag, what in (("--h", "centre uncertainty along x [length]"),
+                       ("--k", "centre uncertainty along y [length]"),
+                       ("--theta-bound-deg", "rotation uncertainty [deg]")):
+        sw.add_argument(flag, type=_list_of(_nonneg_float), default=[None], metavar="V[,V...]",
+                        help=f"{what} for every obstacle, one level per value (default: the "
+                             f"scenario's own)")
+    sw.add_argument("--safe-set", type=_list_of(_one_of(tuple(SAFE_SETS))), default=["box"],
+                    metavar="S[,S...]", help=f"safe sets, of {', '.join(SAFE_SETS)} "
+                                             f"(default box)")
+    for flag, (name, _) in _SWEEP_OPTIONS.items():
+        sw.add_argument(flag, type=_list_of(_SWEEP_OPTIONS[flag][1]), default=None,
+                        metavar="V[,V...]", dest=name,
+                        help=f"plan's {name}, one setting per value (default: plan's)")
+    sw.add_argument("--mode", choices=("certified", "paper"), default="certified",
+                    help="certified (default) or the paper's sampled check only")
+    sw.add_argument("--path", choices=tuple(PATH_FAMILIES), default="paper",
+                    help="path family (default: the paper's)")
+    sw.add_argument("--minimizer", choices=tuple(MINIMIZERS), default="ga",
+                    help="optimiser (default ga)")
+    sw.add_argument("--out", required=True, metavar="FILE.csv",
+                    help="the CSV file: created, or resumed if it exists")
+    sw.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                    help="local processes (default: one per core; 1 runs in this process)")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run on the Dask cluster whose scheduler is at ADDRESS (e.g. "
+                         "tcp://127.0.0.1:8786) instead; needs the 'cluster' extra")
+
+
+def _duration(seconds):
+    """``seconds`` as ``42 s``, ``3 min 05 s`` or ``2 h 07 min``."""
+    seconds = int(round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    if seconds < 3600:
+        return f"{seconds // 60} min {seconds % 60:02d} s"
+    return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
+
+
+def _sweep(args):
+    from .sweep import make_tasks, run_sweep, sweep_executor
+
+    if args.workers is not None and args.scheduler is not None:
+        raise ValueError("give --workers or --scheduler, not both")
+    options = {name: getattr(args, name) for name, _ in _SWEEP_OPTIONS.values()
+               if getattr(args, name) is not None}
+    tasks = make_tasks(args.scenario, args.seeds, h=args.h, k=args.k,
+                       theta_bound_deg=args.theta_bound_deg, safe_sets=args.safe_set,
+                       options=options, mode=args.mode, path=args.path,
+                       minimizer=args.minimizer)
+    last = [-math.inf]
+
+    def progress(p):
+        now = time.monotonic()
+        if p.done < p.todo and p.done > 0 and now - last[0] < PROGRESS_SECONDS:
+            return
+        last[0] = now
+        left = "" if p.remaining is None else f", about {_duration(p.remaining)} left"
+        failed = f", {p.failed} failed" if p.failed else ""
+        print(f"sweep: {p.done}/{p.todo} plans done{failed} ({p.skipped} already in "
+              f"{args.out}); {_duration(p.elapsed)} elapsed{left}", file=sys.stderr, flush=True)
+
+    try:
+        with sweep_executor(workers=args.workers, scheduler=args.scheduler) as executor:
+            result = run_sweep(tasks, args.out, executor=executor, progress=progress)
+    except OSError as exc:  # --out cannot be read or written
+        raise ValueError(f"--out {args.out!r}: {exc.strerror or exc}") from None
+    for task, exc in result.failed[:5]:
+        print(f"failed: {task}: {type(exc).__name__}: {_clip(str(exc), 200)}", file=sys.stderr)
+    if result.failed:
+        print(f"sweep: {len(result.failed)} plans failed; run the same command again to retry "
+              f"them (the {result.skipped + result.written} rows in {args.out} are kept)",
+              file=sys.stderr)
+        return 1
+    print(f"sweep: {result.written} rows written, {result.skipped} already there: "
+          f"{result.total} plans in {args.out}", file=sys.stderr)
+    return 0
 
 
 def _scenario(args):
@@ -312,6 +470,8 @@ def main(argv=None):
             return _plan(args)
         if args.command == "robustness":
             return _robustness(args)
+        if args.command == "sweep":
+            return _sweep(args)
         if args.command == "figures":
             from .viz.figures import write_figures
             from .viz.tables import format_markdown
