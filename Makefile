@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/compare_optimizers.py
 	$(BIN)/python benchmarks/bench_safe_sets.py
 	$(BIN)/python benchmarks/bench_ompl.py
+	$(BIN)/python benchmarks/bench_scaling.py
 
 # Without MPLBACKEND, so that the kernels draw inline (the Agg default above is for headless runs).
 lab: $(STAMP)
