@@ -85,9 +85,11 @@ def run_seeds(scenario, seeds, *, executor=None, **options):
     scenario : Scenario
     seeds : iterable of int
     executor : concurrent.futures.Executor, optional
-        Runs the seeds in parallel (e.g. a ``ProcessPoolExecutor``).  The results are the
-        same as without it: each run depends only on its seed.  ``seconds`` is each run's
-        own time.
+        Runs the seeds in parallel: a ``ProcessPoolExecutor``, or a Dask cluster's
+        ``distributed.Client(address).get_executor()`` (the executors
+        :mod:`ellipse_planner.sweep` runs on).  The results are the same as without it, seed
+        for seed (``tests/test_sweep.py`` checks both): each run depends only on its seed.
+        ``seconds`` is each run's own time.
     **options
         Passed to :func:`~ellipse_planner.planner.plan` (``minimizer``, its options,
         ``mode``, ``safe_set``, ...).
