@@ -14,7 +14,7 @@ the argument checks they share.  ``ellipse_planner.studies`` holds what the note
 
 from . import ga
 from .certify import Certificate, certify, certify_best
-from .gallery import GALLERY, gallery_scenario, scenario_from_spec
+from .gallery import GALLERY, gallery_scenario, register_gallery_scenario, scenario_from_spec
 from .geometry import (
     AreaEstimate,
     Conservativeness,
@@ -65,6 +65,7 @@ from .scenario import (
     scenario_from_dict,
     scenario_to_toml,
 )
+from .sweep import make_tasks, run_sweep, run_task, sweep_executor
 
 __all__ = [
     "AreaEstimate",
@@ -100,15 +101,19 @@ __all__ = [
     "get_scenario",
     "in_uncertain_set",
     "load_scenario",
+    "make_tasks",
     "nominal_scenario",
     "paper_path",
     "paper_scenario",
     "plan",
+    "register_gallery_scenario",
     "register_minimizer",
     "register_path_family",
     "register_safe_set",
     "resolve_path",
     "robustness",
+    "run_sweep",
+    "run_task",
     "safe_set_area",
     "safe_set_radius",
     "safe_set_value",
@@ -117,6 +122,7 @@ __all__ = [
     "scenario_from_dict",
     "scenario_from_spec",
     "scenario_to_toml",
+    "sweep_executor",
     "time_grid",
     "uncertain_box",
     "uncertain_set_area",
