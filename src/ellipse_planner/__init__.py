@@ -5,14 +5,16 @@ of Dynamically Moving Obstacles with Uncertainty".  This module only re-exports 
 names of the core.
 
 The core is the flat set of modules here, in the paper's order: ``geometry`` (§3.1),
-``scenario``, ``paths`` (§2, §4), ``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and
-``minimizers``, ``planner``, ``robustness`` (§4.1), ``cli``; ``checks`` holds the argument
-checks they share.  ``ellipse_planner.studies`` holds what the notebooks compute and
+``scenario`` (and ``gallery``, seeded scenarios beyond the paper's), ``paths`` (§2, §4),
+``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and ``minimizers``, ``planner``,
+``robustness`` (§4.1), ``sweep`` (parameter sweeps on any executor), ``cli``; ``checks`` holds
+the argument checks they share.  ``ellipse_planner.studies`` holds what the notebooks compute and
 ``ellipse_planner.viz`` every figure, slider panel and table; the core imports neither.
 """
 
 from . import ga
 from .certify import Certificate, certify, certify_best
+from .gallery import GALLERY, gallery_scenario, register_gallery_scenario, scenario_from_spec
 from .geometry import (
     AreaEstimate,
     Conservativeness,
@@ -63,13 +65,16 @@ from .scenario import (
     load_scenario,
     paper_scenario,
     scenario_from_dict,
+    scenario_to_toml,
 )
+from .sweep import make_tasks, run_sweep, run_task, sweep_executor
 
 __all__ = [
     "AreaEstimate",
     "BSplinePath",
     "Certificate",
     "Conservativeness",
+    "GALLERY",
     "MINIMIZERS",
     "Objective",
     "Obstacle",
@@ -93,27 +98,35 @@ __all__ = [
     "ellipse_points",
     "ellipse_signed_distance",
     "ga",
+    "gallery_scenario",
     "get_minimizer",
     "get_path",
     "get_safe_set",
     "get_scenario",
     "in_uncertain_set",
     "load_scenario",
+    "make_tasks",
     "nominal_scenario",
     "paper_path",
     "paper_scenario",
     "plan",
+    "register_gallery_scenario",
     "register_minimizer",
     "register_path_family",
     "register_safe_set",
     "resolve_path",
     "robustness",
+    "run_sweep",
+    "run_task",
     "safe_set_area",
     "safe_set_radius",
     "safe_set_value",
     "sample_admissible",
     "scaled_scenario",
     "scenario_from_dict",
+    "scenario_from_spec",
+    "scenario_to_toml",
+    "sweep_executor",
     "time_grid",
     "uncertain_box",
     "uncertain_set_area",
