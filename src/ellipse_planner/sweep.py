@@ -29,7 +29,8 @@ with ``repr``, which reads back to the same float; booleans as ``True`` / ``Fals
 Dask: a worker that dies mid-sweep has its tasks run again elsewhere by the scheduler (up to
 ``distributed.scheduler.allowed-failures`` times); what still fails is a failed task, as
 above.  A local ``ProcessPoolExecutor`` that loses a process is broken for good: every plan
-still queued fails (``BrokenProcessPool``), and the next run does them.  :func:`sweep_executor` builds the executor the command line uses.
+still queued fails (``BrokenProcessPool``), and the next run does them.
+:func:`sweep_executor` builds the executor the command line uses.
 """
 
 from __future__ import annotations

@@ -24,6 +24,7 @@ from .tables import format_markdown
 __all__ = [
     "FIGURE1",
     "box_corners",
+    "frame_domain",
     "animate_path",
     "plot_beyond_box",
     "plot_bounding_box",
@@ -46,7 +47,7 @@ def _axes(ax):
     return ax
 
 
-def _frame_domain(ax, scenario):
+def frame_domain(ax, scenario):
     """Axes limits a little beyond the scenario's domain, equal aspect, labelled axes."""
     xmin, xmax, ymin, ymax = scenario.domain
     ax.set_xlim(xmin - 0.05, xmax + 0.05)
@@ -213,7 +214,7 @@ def plot_path(scenario, x, *, times=(0.0, 1.5, 3.0, 4.5, 6.0), ax=None, show_ell
     ax.plot(*scenario.goal, "k*", ms=11)
     cb = ax.figure.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.8)
     cb.set_label("t [s]")
-    _frame_domain(ax, scenario)
+    frame_domain(ax, scenario)
     ax.set_title("Planned path, boxes and nominal ellipses at "
                  + ", ".join(f"{v:g}" for v in times) + " s", fontsize=10)
     ax.grid(alpha=0.3)
@@ -287,7 +288,7 @@ def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80,
     gen = np.random.default_rng(rng)
     offsets = [sample_admissible(gen, 1, o.h, o.k, o.theta_bound) for o in scenario.obstacles]
     fig, ax = plt.subplots(figsize=(5.0, 5.0))
-    _frame_domain(ax, scenario)
+    frame_domain(ax, scenario)
     ax.plot(trail[:, 0], trail[:, 1], color="0.6", lw=1.0)
     ax.plot(*scenario.start, "ks")
     ax.plot(*scenario.goal, "k*", ms=10)
@@ -368,7 +369,7 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
         rep = Objective(scenario, path, safe_set=name).report(x)
         ax.plot(*scenario.start, "ks", ms=7)
         ax.plot(*scenario.goal, "k*", ms=11)
-        _frame_domain(ax, scenario)
+        frame_domain(ax, scenario)
         ax.set_title(f"planned against the {name}: fitness {rep['fun']:.4f}, "
                      f"PL {rep['path_length']:.4f}", fontsize=10)
         ax.grid(alpha=0.3)

@@ -321,3 +321,56 @@ def safe_set_panel(scenario=None, **start):
 
 
 __all__ += ["safe_set_panel"]
+
+
+def smooth_path_panel(scenario=None, **start):
+    """Run button panel: plan a smooth certified path (notebook 06).
+
+    Sliders for the clamped B-spline's ``order`` and ``control_points``, the speed limit
+    ``v_max`` [length/s] and a ``seed``; each Run plans a free-arrival, length-minimising
+    path on ``scenario`` (default the paper's) with
+    :func:`~ellipse_planner.planner.plan` and draws it with the boxes
+    (:func:`~ellipse_planner.viz.figures.plot_path`).
+
+    Returns an ``ipywidgets.interactive`` (manual); ``.result`` is the plan's result.
+    """
+    import ipywidgets as w
+    import matplotlib.pyplot as plt
+
+    from ..paths import bspline_path
+    from ..planner import plan
+    from ..scenario import paper_scenario
+    from .figures import plot_path
+
+    if scenario is None:
+        scenario = paper_scenario()
+    p = {"order": 4, "control_points": 7, "v_max": 1.5, "seed": 0, **start}
+    unknown = sorted(set(p) - {"order", "control_points", "v_max", "seed"})
+    if unknown:
+        raise ValueError(f"smooth_path_panel has no control {unknown[0]!r}")
+    state = {}
+
+    def run(order, control_points, v_max, seed):
+        _close_previous(state)
+        control_points = max(control_points, order)  # a clamped spline needs n >= order
+        family = bspline_path(scenario, order=order, control_points=control_points)
+        res = plan(scenario, rng=seed, path=family, v_max=v_max)
+        ax = plot_path(scenario, res.x, path=family, times=(0.0, 2.0, 4.0, 6.0))
+        state["fig"] = ax.figure
+        ax.set_title(f"order {order}, {control_points} control points, v_max {v_max:g}: "
+                     f"length {res.path_length:.4f}, arrival {res.t_goal:.2f} s, "
+                     + ("certified" if res.certified else "NOT certified"), fontsize=9)
+        plt.show()
+        return res
+
+    return w.interactive(
+        run,
+        {"manual": True, "manual_name": "Run"},
+        order=_slider("int", p["order"], 2, 6, 1, "order"),
+        control_points=_slider("int", p["control_points"], 3, 10, 1, "control points"),
+        v_max=_slider("float", p["v_max"], 0.3, 3.0, 0.1, "v_max", ".1f"),
+        seed=_slider("int", p["seed"], 0, 99, 1, "seed"),
+    )
+
+
+__all__ += ["smooth_path_panel"]
