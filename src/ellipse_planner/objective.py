@@ -164,20 +164,22 @@ class Objective:
     # --- pieces of the objective ----------------------------------------------------------
 
     def _xy(self, x):
+        """Sampled positions on the padded grid, ``(P, Tpad)`` each, and the coefficients
+        (``None`` for a family without a linear basis)."""
         if self._basis_t is None:
             pos = self.path.positions(x, self._t_pad)  # (P, Tpad, 2)
-            return np.ascontiguousarray(pos[..., 0]), np.ascontiguousarray(pos[..., 1])
+            return np.ascontiguousarray(pos[..., 0]), np.ascontiguousarray(pos[..., 1]), None
         coef = self.path.coefficients(x)  # (P, 2, N)
         sx, sy = self.path.start
         px = coef[:, 0] @ self._basis_t
         py = coef[:, 1] @ self._basis_t
         px += sx
         py += sy
-        return px, py  # (P, Tpad) each
+        return px, py, coef
 
     def positions(self, x):
         """Sampled positions ``(P, T, 2)`` [length] on the objective's time grid."""
-        px, py = self._xy(self.path.check_x(x))
+        px, py, _ = self._xy(self.path.check_x(x))
         T = self.t.size
         return np.stack([px[:, :T], py[:, :T]], axis=-1)
 
@@ -188,7 +190,7 @@ class Objective:
     def obstacle_values(self, x):
         """Every obstacle's value (the safe set's margin function, positive inside; for the
         box the paper's ``min(a_rb - |u|, b_rb - |v|)``), shape ``(P, O, T)``."""
-        px, py = self._xy(self.path.check_x(x))
+        px, py, _ = self._xy(self.path.check_x(x))
         T = self.t.size
         return self.values_at(px[:, :T], py[:, :T])
 
@@ -222,15 +224,13 @@ class Objective:
     def collisions(self, x):
         """Collision function CF ``(P,)``: samples inside any safe set (``f > 0``), the wait
         at the goal included."""
-        x = self.path.check_x(x)
-        px, py = self._xy(x)
-        return self._collisions(x, px, py)
+        px, py, coef = self._xy(self.path.check_x(x))
+        return self._collisions(coef, px, py)
 
-    def _chunk_bounds(self, x, px, py):
+    def _chunk_bounds(self, coef, px, py):
         """Bounding rectangle of each path chunk: four arrays ``(P, 1, chunks)``."""
         P, n_chunks = px.shape[0], self.n_chunks
         if self._bound_m is not None:
-            coef = self.path.coefficients(x)
             sx, sy = self.path.start
             bx = (coef[:, 0] @ self._basis_bound).reshape(P, n_chunks, self._bound_m) + sx
             by = (coef[:, 1] @ self._basis_bound).reshape(P, n_chunks, self._bound_m) + sy
@@ -239,11 +239,11 @@ class Objective:
         return (bx.min(axis=2)[:, None], bx.max(axis=2)[:, None],
                 by.min(axis=2)[:, None], by.max(axis=2)[:, None])
 
-    def _collisions(self, x, px, py):
+    def _collisions(self, coef, px, py):
         P, n_chunks = px.shape[0], self.n_chunks
         if self.grid.xc.shape[0] == 0:
             return np.full(P, self.wait_collisions, dtype=np.int64)
-        xmin, xmax, ymin, ymax = self._chunk_bounds(x, px, py)
+        xmin, xmax, ymin, ymax = self._chunk_bounds(coef, px, py)
         near = ((xmax >= self._ob_xmin) & (xmin <= self._ob_xmax)
                 & (ymax >= self._ob_ymin) & (ymin <= self._ob_ymax))  # (P, O, chunks)
         # Order (path, chunk, obstacle), so that one sample's obstacles are adjacent.
@@ -289,12 +289,16 @@ class Objective:
         """Fitness for a population ``(P, n_free)``: the paper's ``PL + CF + ||[X, Y]||``,
         or ``length + CF`` / ``arrival time + CF`` (``cost``), plus the speed penalty."""
         x = self.path.check_x(x)
-        px, py = self._xy(x)
-        cf = self._collisions(x, px, py)
+        px, py, coef = self._xy(x)
+        cf = self._collisions(coef, px, py)
+        # A linear family's length from the coefficients already computed, if it can.
+        by_coef = getattr(self.path, "length_of_coefficients", None)
+        length = (lambda: by_coef(coef)) if by_coef and coef is not None else \
+            (lambda: self.path_length(x))
         if self.cost == "paper":
-            fit = self.path_length(x) + cf + np.sqrt(np.einsum("pi,pi->p", x, x))
+            fit = length() + cf + np.sqrt(np.einsum("pi,pi->p", x, x))
         elif self.cost == "length":
-            fit = self.path_length(x) + cf
+            fit = length() + cf
         else:
             fit = self.path.arrival_time(x) + cf
         return fit + self.speed_penalty(x)

@@ -268,7 +268,10 @@ class SplinePath(PathFamily):
         Exact for linear paths (straight between breakpoints); for curved ones the polyline
         through 2001 samples, which is below the true length by ``O(1/2001^2)`` relative.
         """
-        coef = self.coefficients(x)
+        return self.length_of_coefficients(self.coefficients(x))
+
+    def length_of_coefficients(self, coef):
+        """:meth:`length` from full coefficients ``(P, 2, N)`` (:meth:`coefficients`)."""
         pts = np.einsum("pan,ln->pla", coef, self._length_basis)
         return np.hypot(*np.diff(pts, axis=1).transpose(2, 0, 1)).sum(axis=1)
 
@@ -297,22 +300,22 @@ class SplinePath(PathFamily):
 class BSplinePath(PathFamily):
     """Clamped B-splines from ``start`` to ``goal`` with a fixed or free arrival time.
 
-    ``p(t) = sum_i P_i B_i(t / T)`` on the clamped uniform knot vector of ``order`` ``k`` on
-    ``[0, 1]`` (``k`` knots at 0 and at 1, the rest equally spaced), so ``P_0 = start`` and
+    ``p(t) = sum_i P_i B_i(t / T)`` on the clamped uniform knot vector of the given ``order``
+    on ``[0, 1]`` (``order`` knots at 0 and at 1, the rest equally spaced), so ``P_0 = start`` and
     ``P_{n-1} = goal`` are the path's ends and the robot reaches the goal at the arrival time
     ``T``, then waits there.  The free parameters are the interior control points
     ``P_1 .. P_{n-2}`` [length], bounded to the domain, and, with ``free_arrival``, ``T``
     itself [s] as the last parameter, bounded by ``[t_min, t_goal]``.
 
     Beyond the paper (§4 uses order 2 on a fixed unclamped basis, :class:`SplinePath`): any
-    order and number of control points, C^(k-2) smooth paths, free timing.
+    order and number of control points, C^(order - 2) smooth paths, free timing.
 
     Parameters
     ----------
     order : int
-        ``k`` >= 2 (degree ``k - 1``; 4 is cubic).  Order 1 would jump between control points.
+        >= 2 (degree ``order - 1``; 4 is cubic).  Order 1 would jump between control points.
     control_points : int
-        ``n``, all control points including the start and the goal: ``n >= max(k, 3)``.
+        ``n``, all control points including the start and the goal: ``n >= max(order, 3)``.
     start, goal : (float, float)
         [length].
     t_goal : float
@@ -324,8 +327,8 @@ class BSplinePath(PathFamily):
 
     Notes
     -----
-    Velocity is a B-spline of order ``k - 1`` with control points
-    ``Q_i = (k - 1) (P_{i+1} - P_i) / (u_{i+k} - u_{i+1}) / T``; by the convex-hull property
+    Velocity is a B-spline of order ``order - 1`` with control points
+    ``Q_i = (order - 1) (P_{i+1} - P_i) / (u_{i+order} - u_{i+1}) / T``; by the convex-hull property
     ``max_i |Q_i|`` bounds the speed on the whole interval (:meth:`speed_bound`), the bound a
     speed limit and :func:`~ellipse_planner.certify.certify` use.
     """
@@ -355,19 +358,20 @@ class BSplinePath(PathFamily):
         self.t_min = self.t_goal / 20 if t_min is None else float(t_min)
         if self.free_arrival and not 0 < self.t_min < self.t_goal:
             raise ValueError(f"t_min must be in (0, t_goal = {self.t_goal:g}) s (got {t_min!r})")
-        k = self.order
-        inner = np.linspace(0.0, 1.0, n - k + 2)[1:-1]
-        self.knots = np.r_[np.zeros(k), inner, np.ones(k)]  # in normalised time s = t / T
+        order = self.order
+        inner = np.linspace(0.0, 1.0, n - order + 2)[1:-1]
+        self.knots = np.r_[np.zeros(order), inner, np.ones(order)]  # in normalised time s = t / T
         self.n_free = 2 * (n - 2) + int(self.free_arrival)
-        # Per knot span, the k basis functions that are non-zero there as polynomials of the
+        # Per knot span, the ``order`` basis functions that are non-zero there as polynomials of the
         # offset into the span (exact up to rounding): a fast evaluation at any times.
         self._breaks = np.unique(self.knots)
         spans = self._breaks.size - 1
-        self._poly = np.empty((spans, k, k))
+        self._poly = np.empty((spans, order, order))
         for j in range(spans):
-            u = np.linspace(0.0, self._breaks[j + 1] - self._breaks[j], k + 1)[:k]
+            u = np.linspace(0.0, self._breaks[j + 1] - self._breaks[j], order + 1)[:order]
             dense = BSpline.design_matrix(self._breaks[j] + u, self.knots, self.degree).toarray()
-            self._poly[j] = np.linalg.solve(np.vander(u, k, increasing=True), dense[:, j:j + k])
+            self._poly[j] = np.linalg.solve(np.vander(u, order, increasing=True),
+                                            dense[:, j:j + order])
         # Length: the polyline through 2049 equally spaced s (and 1025), one Richardson step.
         self._len_basis_t = np.ascontiguousarray(BSpline.design_matrix(
             np.linspace(0.0, 1.0, 2049), self.knots, self.degree).toarray().T)  # (n, 2049)
@@ -379,7 +383,7 @@ class BSplinePath(PathFamily):
                 f"start={tuple(self.start.tolist())}, goal={tuple(self.goal.tolist())})")
 
     def _local(self, s):
-        """First non-zero basis index ``(S,)`` and the ``k`` values ``(S, k)`` at ``s``."""
+        """First non-zero basis index ``(S,)`` and the ``order`` values ``(S, order)`` at ``s``."""
         s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, 1.0)
         j = np.clip(np.searchsorted(self._breaks, s, side="right") - 1, 0,
                     self._breaks.size - 2)
@@ -409,19 +413,18 @@ class BSplinePath(PathFamily):
         j = np.clip(np.searchsorted(self._breaks, s, side="right") - 1, 0,
                     self._breaks.size - 2)
         u = s - self._breaks[j]
-        k = self.order
-        powers = np.arange(1, k)
-        dvals = np.einsum("sm,sml->sl", powers * u[:, None] ** (powers - 1),
-                          self._poly[j][:, 1:]) if k > 1 else np.zeros((s.size, 1))
+        powers = np.arange(1, self.order)
+        dvals = np.einsum("sm,sml->sl", powers * u[:, None] ** (powers - 1), self._poly[j][:, 1:])
         out = np.zeros((s.size, self.n_control))
-        np.put_along_axis(out, j[:, None] + np.arange(k), dvals, axis=1)
+        np.put_along_axis(out, j[:, None] + np.arange(self.order), dvals, axis=1)
         return out
 
     def derivative_factors(self):
-        """``c_i = (k - 1) / (u_{i+k} - u_{i+1})``: velocity control points are
+        """``c_i = (order - 1) / (u_{i+order} - u_{i+1})``: velocity control points are
         ``c_i (P_{i+1} - P_i) / T``."""
-        k = self.order
-        return (k - 1) / (self.knots[k:k + self.n_control - 1] - self.knots[1:self.n_control])
+        order = self.order
+        return (order - 1) / (self.knots[order:order + self.n_control - 1]
+                              - self.knots[1:self.n_control])
 
     def length_and_gradient(self, pts):
         """:meth:`length` of one control polygon ``(n, 2)`` and its gradient ``(n, 2)``."""
@@ -479,25 +482,22 @@ class BSplinePath(PathFamily):
         T = self.arrival_time(x)
         # Each path is a polynomial in the offset u into each knot span: coefficients
         # A[p, j, m] = sum_l C[j, m, l] P[p, j + l] (P, J, k, 2), then Horner's rule per sample.
-        k, spans = self.order, self._poly.shape[0]
-        local = pts[:, np.arange(spans)[:, None] + np.arange(k)]  # (P, J, k, 2)
-        coef = np.einsum("jml,pjla->pjma", self._poly, local).reshape(-1, k, 2)
+        order, spans = self.order, self._poly.shape[0]
+        local = pts[:, np.arange(spans)[:, None] + np.arange(order)]  # (P, J, order, 2)
+        coef = np.einsum("jml,pjla->pjma", self._poly, local).reshape(-1, order, 2)
         sn = np.clip((t[None, :] / T[:, None]).ravel(), 0.0, 1.0)
         j = np.clip(np.searchsorted(self._breaks, sn, side="right") - 1, 0, spans - 1)
         u = (sn - self._breaks[j])[:, None]
-        a = coef[np.repeat(np.arange(pts.shape[0]) * spans, t.size) + j]  # (P T, k, 2)
+        a = coef[np.repeat(np.arange(pts.shape[0]) * spans, t.size) + j]  # (P T, order, 2)
         out = a[:, -1]
-        for m in range(k - 2, -1, -1):
+        for m in range(order - 2, -1, -1):
             out = out * u + a[:, m]
         out[sn >= 1.0] = self.goal  # waiting: exactly the goal, not a rounding of it
         return out.reshape(pts.shape[0], t.size, 2)
 
     def derivative_control_points(self, x):
         """Control points of the velocity ``(P, n - 1, 2)`` [length/s] (class Notes)."""
-        pts = self.control_polygon(x)
-        k = self.order
-        span = self.knots[k:k + self.n_control - 1] - self.knots[1:self.n_control]
-        q = (k - 1) * np.diff(pts, axis=1) / span[None, :, None]
+        q = self.derivative_factors()[None, :, None] * np.diff(self.control_polygon(x), axis=1)
         return q / self.arrival_time(x)[:, None, None]
 
     def speed_bound(self, x):

@@ -79,33 +79,33 @@ def space_time_seed(objective, *, v_max, h=0.025, dt=0.05):
     cost = np.full((nx + 2 * r, ny + 2 * r), np.inf)  # padded by r on every side
     cost[r + si, r + sj] = 0.0
     back = np.zeros((ts.size,) + X.shape, dtype=np.int32)
-    best, best_k = np.inf, None
+    best, best_layer = np.inf, None
     last = min(ts.size - 1, int(round(path.t_goal / dt)))
-    for k in range(1, last + 1):
+    for layer in range(1, last + 1):
         win = np.lib.stride_tricks.sliding_window_view(cost, stencil.shape)  # (nx, ny, w, w)
         cand = (win + stencil).reshape(nx, ny, -1)
         arg = cand.argmin(axis=2)
         new = np.take_along_axis(cand, arg[..., None], axis=2)[..., 0]
-        new[~free[k]] = np.inf
+        new[~free[layer]] = np.inf
         cost[r:r + nx, r:r + ny] = new
-        back[k] = arg
+        back[layer] = arg
         # A fixed-arrival family must be at the goal at t_goal (waiting there before is free).
-        arrives = getattr(path, "free_arrival", True) or k == last
-        if arrives and goal_free_after[k] and new[gi, gj] < best - 1e-12:
-            best, best_k = new[gi, gj], k
+        arrives = getattr(path, "free_arrival", True) or layer == last
+        if arrives and goal_free_after[layer] and new[gi, gj] < best - 1e-12:
+            best, best_layer = new[gi, gj], layer
         # Waiting is free, so costs only fall with time, but never below the straight line
         # to the goal: once no node can beat the best arrival, later layers cannot either.
-        if best_k is not None and np.min(new + to_goal) >= best - 1e-12:
+        if best_layer is not None and np.min(new + to_goal) >= best - 1e-12:
             break
-    if best_k is None:
+    if best_layer is None:
         return None
-    rows = [(ts[best_k], xs[gi], ys[gj])]
-    i, j, k = gi, gj, best_k
+    rows = [(ts[best_layer], xs[gi], ys[gj])]
+    i, j, layer = gi, gj, best_layer
     width = 2 * r + 1
-    while k > 0:
-        a, b = divmod(int(back[k, i, j]), width)  # window offset: came from (i + a - r, ...)
-        i, j, k = i + a - r, j + b - r, k - 1
-        rows.append((ts[k], xs[i], ys[j]))
+    while layer > 0:
+        a, b = divmod(int(back[layer, i, j]), width)  # the move came from (i + a - r, ...)
+        i, j, layer = i + a - r, j + b - r, layer - 1
+        rows.append((ts[layer], xs[i], ys[j]))
     out = np.array(rows[::-1])
     out[0, 1:] = sc.start
     out[-1, 1:] = sc.goal
