@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ellipse_planner.studies.reproduction import (
@@ -61,3 +62,20 @@ def test_objective_timing_is_a_positive_number_of_milliseconds():
 
     ms = objective_milliseconds(paper_scenario(), repeats=3)
     assert 0 < ms < 1e3
+
+
+def test_continuous_maximum_is_above_every_sample_and_matches_a_fine_grid():
+    from ellipse_planner import Objective, paper_scenario, plan
+
+    sc = paper_scenario()
+    x = plan(sc, rng=0).x
+    obj = Objective(sc)
+    f_max, t_max = obj.continuous_maximum(x)
+    sampled = obj.obstacle_function(x[None])[0]
+    fine = Objective(sc, dt=1e-4)
+    f_fine = fine.obstacle_function(x[None])[0]
+    assert f_max >= sampled.max() and f_max >= f_fine.max() - 1e-12
+    assert f_max - f_fine.max() < 1e-4  # the fine grid is close, the refinement closer
+    assert abs(t_max - fine.t[np.argmax(f_fine)]) < 1e-3
+    # Figure 2's numbers as the reproduction table quotes them (issue 11, item 1).
+    assert round(f_max, 5) == -0.00074 and round(t_max, 2) == 6.39

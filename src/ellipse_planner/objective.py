@@ -310,6 +310,50 @@ class Objective:
         excess = self.path.speed_bound(x) - self.v_max
         return np.where(excess > 0, 1.0 + SPEED_PENALTY * excess, 0.0)
 
+    def continuous_maximum(self, x, *, n_peaks=8, xtol=1e-9):
+        """The obstacle function's maximum over continuous time on ``[0, t_goal]``.
+
+        The sampled maximum can miss the true one between samples (by the change over half a
+        step), which is the point of this workbook; here the ``n_peaks`` largest sampled
+        local maxima are refined by a bounded scalar search (Brent's method, to ``xtol``
+        [s]) on the interval between their neighbouring samples, and the largest result is
+        returned with its time.  Neither is a proof (``certify`` is); it is the number a
+        plot or a table should quote.
+
+        Returns
+        -------
+        (float, float)
+            ``f_max`` [length] and ``t_max`` [s].
+        """
+        from scipy.optimize import minimize_scalar
+
+        x = self.path.check_x(np.asarray(x, dtype=float).reshape(1, -1))
+        f = self.obstacle_function(x)[0]
+        if not self.scenario.obstacles:
+            return -np.inf, 0.0
+        t = self.t
+        inner = np.r_[False, (f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:]), False]
+        inner[0], inner[-1] = f[0] >= f[1], f[-1] >= f[-2]
+        peaks = np.flatnonzero(inner)
+        peaks = peaks[np.argsort(-f[peaks], kind="stable")][:int(n_peaks)]
+        obstacles = self.scenario.obstacles
+
+        def value(tk):
+            p = self.path.positions(x, [tk])[0, 0]
+            grid = self.safe_set.grid(obstacles, [tk], self.margin)
+            o, ti = np.arange(len(obstacles)), np.zeros(len(obstacles), dtype=int)
+            u, v = grid.body(p[0], p[1], o, ti)
+            return float(grid.values(u, v, o, ti).max())
+
+        best = (float(f.max()), float(t[int(np.argmax(f))]))
+        for i in peaks:
+            lo, hi = t[max(i - 1, 0)], t[min(i + 1, t.size - 1)]
+            res = minimize_scalar(lambda tk: -value(tk), bounds=(lo, hi), method="bounded",
+                                  options={"xatol": xtol})
+            if -res.fun > best[0]:
+                best = (float(-res.fun), float(res.x))
+        return best
+
     def report(self, x):
         """Everything about one path ``x`` (n_free,): a dict of numbers for humans and JSON.
 

@@ -53,7 +53,7 @@ def objective_milliseconds(scenario, *, population=40, repeats=200, rng=0):
 
 
 def reproduction_rows(planned, robust_study, nominal_study=None, *, objective_ms=None,
-                      samples=None, obstacles=None):
+                      samples=None, obstacles=None, continuous_max=None):
     """Rows ``(quantity, paper, ours)`` comparing the paper's reported numbers with ours.
 
     Parameters
@@ -66,6 +66,9 @@ def reproduction_rows(planned, robust_study, nominal_study=None, *, objective_ms
         :func:`objective_milliseconds`; its row is left out when None.
     samples, obstacles : int, optional
         The objective's grid size and obstacle count, for that row's label.
+    continuous_max : (float, float), optional
+        The continuous-time maximum of the obstacle function and its time
+        (:meth:`~ellipse_planner.objective.Objective.continuous_maximum`): a row of its own.
     """
     a_rb, b_rb = uncertain_box(**FIGURE1)
     cons = conservativeness(**FIGURE1)
@@ -78,12 +81,16 @@ def reproduction_rows(planned, robust_study, nominal_study=None, *, objective_ms
          f"{cons.box_ratio:.4f} (exact area {cons.exact_area:.4f})"),
         ("Figure 1 world-axis-aligned box area / exact area", "not reported",
          f"{cons.aabb_ratio:.4f}"),
-        ("Figure 2 max of the obstacle function along the planned path (0.01 s samples)",
+        ("Figure 2 max of the obstacle function along the planned path, on the 0.01 s samples",
          "-0.01 at t = 2.95 s", f"{f:.4f} at t = {t_f:.2f} s"),
         (f"Figure 3: obstacle function over {robust_study.runs} runs", "non-positive",
          f"max {robust_study.max_obstacle_function:.4f}; "
          f"{robust_study.collided_runs}/{robust_study.runs} runs collide"),
     ]
+    if continuous_max is not None:  # right after Figure 2's sampled maximum
+        rows.insert(4, ("the same maximum in continuous time (between the samples)",
+                        "not reported",
+                        f"{continuous_max[0]:.5f} at t = {continuous_max[1]:.3f} s"))
     if nominal_study is not None:
         rows.append((f"the same {nominal_study.runs} runs, path planned without uncertainty",
                      "not reported",

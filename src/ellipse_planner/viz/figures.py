@@ -130,16 +130,22 @@ def plot_bounding_box(
     return ax
 
 
-def plot_obstacle_function(scenario, x, *, dt=0.01, ax=None, label="planned path", path=None):
-    """The paper's Figure 2: the obstacle function along a path over time, maximum marked.
+def plot_obstacle_function(scenario, x, *, dt=0.01, fine_dt=1e-3, ax=None,
+                           label="planned path", path=None, continuous=True):
+    """The paper's Figure 2: the obstacle function along a path over time, maxima marked.
+
+    The curve is drawn on a fine grid (``fine_dt``) so that what happens between the
+    planner's samples shows; the maximum over the planner's samples (``dt``) and, with
+    ``continuous``, the continuous-time maximum
+    (:meth:`~ellipse_planner.objective.Objective.continuous_maximum`) are marked.
 
     Parameters
     ----------
     scenario : Scenario
     x : array_like
         Free path parameters ``(n_free,)``.
-    dt : float
-        Sample step [s].
+    dt, fine_dt : float
+        The planner's sample step and the drawing's [s].
 
     Returns
     -------
@@ -148,16 +154,23 @@ def plot_obstacle_function(scenario, x, *, dt=0.01, ax=None, label="planned path
     from ..objective import Objective
 
     ax = _axes(ax) if ax is not None else _axes_wide()
+    x = np.asarray(x, dtype=float)[None, :]
     obj = Objective(scenario, path, dt=dt)
-    f = obj.obstacle_function(np.asarray(x, dtype=float)[None, :])[0]
+    fine = Objective(scenario, path, dt=fine_dt)
+    f = obj.obstacle_function(x)[0]
     i = int(np.argmax(f))
-    ax.plot(obj.t, f, color="tab:blue", lw=1.5, label=label)
+    ax.plot(fine.t, fine.obstacle_function(x)[0], color="tab:blue", lw=1.2,
+            label=f"{label} ({fine_dt:g} s grid)")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.plot(obj.t[i], f[i], "o", color="tab:red",
-            label=f"max f = {f[i]:.4f} at t = {obj.t[i]:.2f} s")
+            label=f"max on the {dt:g} s samples: {f[i]:.4f} at t = {obj.t[i]:.2f} s")
+    if continuous:
+        f_max, t_max = obj.continuous_maximum(x[0])
+        ax.plot(t_max, f_max, "*", color="tab:orange", ms=12, mec="k",
+                label=f"continuous-time max: {f_max:.5f} at t = {t_max:.3f} s")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("obstacle function f(t) [length]")
-    ax.set_title("Obstacle function along the planned path (paper Fig. 2)\n"
+    ax.set_title("Obstacle function along the planned path\n"
                  "positive inside a box, negative outside", fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
@@ -448,7 +461,8 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     obj = Objective(scenario)
     rows = reproduction_rows(planned(), study(), state["nominal"],
                              objective_ms=objective_milliseconds(scenario),
-                             samples=obj.t.size, obstacles=len(scenario.obstacles))
+                             samples=obj.t.size, obstacles=len(scenario.obstacles),
+                             continuous_max=obj.continuous_maximum(planned().x))
     table = out / "reproduction.md"
     table.write_text("Reproduction (paper vs ours), written by `make figures`:\n\n"
                      + format_markdown(rows) + "\n", encoding="utf-8")
