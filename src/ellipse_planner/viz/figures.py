@@ -283,14 +283,17 @@ def plot_monte_carlo(result, *, ax=None, title=None, max_curves=500, label="runs
     return ax
 
 
-def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80, path=None):
+def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, path=None,
+                 colors=32):
     """GIF of the robot, the nominal and one perturbed set of ellipses, and the boxes moving.
 
-    Written with matplotlib's ``PillowWriter``; ``duration`` [s] of simulated time defaults
-    to the path's ``t_goal``, sampled at ``fps`` frames per second of simulated time.
+    ``duration`` [s] of simulated time defaults to the path's ``t_goal``, sampled at ``fps``
+    frames per second of simulated time (played at that rate).  The frames are drawn with
+    Agg and written by Pillow with one adaptive palette of ``colors`` colours for all of
+    them, which keeps the file small (flat colours compress well) and the text legible.
     """
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from PIL import Image
 
     path = resolve_path(scenario, path)
     x = np.asarray(x, dtype=float)
@@ -300,7 +303,7 @@ def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80,
     robot = path.positions(x[None], times)[0]
     gen = np.random.default_rng(rng)
     offsets = [sample_admissible(gen, 1, o.h, o.k, o.theta_bound) for o in scenario.obstacles]
-    fig, ax = plt.subplots(figsize=(5.0, 5.0))
+    fig, ax = plt.subplots(figsize=(4.6, 4.8))
     frame_domain(ax, scenario)
     ax.plot(trail[:, 0], trail[:, 1], color="0.6", lw=1.0)
     ax.plot(*scenario.start, "ks")
@@ -310,9 +313,9 @@ def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80,
     nominal = [ax.plot([], [], color="k", lw=1.0)[0] for _ in range(n)]
     actual = [ax.fill([], [], color="tab:blue", alpha=0.35, lw=0)[0] for _ in range(n)]
     dot, = ax.plot([], [], "o", color="tab:green", mec="k", ms=8)
-    stamp = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9)
-    ax.set_title("robot (green), boxes (red), nominal (black) and perturbed (blue) ellipses",
-                 fontsize=8)
+    stamp = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11)
+    ax.set_title("robot (green), boxes (red),\nnominal (black) and perturbed (blue) ellipses",
+                 fontsize=11)
 
     def frame(i):
         tk = np.array([times[i]])
@@ -326,9 +329,21 @@ def animate_path(scenario, x, filename, *, fps=20, duration=None, rng=0, dpi=80,
         stamp.set_text(f"t = {times[i]:.2f} s")
         return [*boxes, *nominal, *actual, dot, stamp]
 
-    anim = FuncAnimation(fig, frame, frames=len(times), blit=False)
-    anim.save(filename, writer=PillowWriter(fps=fps), dpi=dpi)
+    fig.set_dpi(dpi)
+    fig.tight_layout()
+    images = []
+    for i in range(len(times)):
+        frame(i)
+        fig.canvas.draw()
+        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]))
     plt.close(fig)
+    # One palette for all frames, from a strip of several (so small marks keep their colour).
+    strip = np.concatenate([np.asarray(im) for im in images[::max(1, len(images) // 8)]])
+    palette = Image.fromarray(strip).quantize(colors=int(colors),
+                                              method=Image.Quantize.FASTOCTREE)
+    frames = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+    frames[0].save(filename, save_all=True, append_images=frames[1:], optimize=True,
+                   duration=int(round(1000 / fps)), loop=0)
     return filename
 
 
@@ -433,7 +448,7 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
         return state["mc"]
 
     def gif(path):
-        animate_path(scenario, planned().x, path, fps=12, rng=seed)
+        animate_path(scenario, planned().x, path, rng=seed)
 
     def beyond_box():
         paths = {s: planned().x if s == safe_set else plan(scenario, rng=seed, safe_set=s).x
