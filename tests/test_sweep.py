@@ -168,7 +168,7 @@ def test_cli_sweep_writes_resumes_and_reports(tmp_path, capsys):
 
 def test_cli_plan_json_fields_are_sweep_columns(capsys):
     assert cli.main(["plan", "--json"]) == 0
-    fields = set(json.loads(capsys.readouterr().out))
+    fields = set(json.loads(capsys.readouterr().out)) - {"samples"}  # the path, not a scalar
     assert fields <= set(INPUT_COLUMNS) | set(RESULT_COLUMNS)
 
 

@@ -72,9 +72,9 @@ INPUT_COLUMNS = ("scenario", "h", "k", "theta_bound_deg", "safe_set", "mode", "p
                  "minimizer", "seed")
 
 #: The results of every row: the scalar fields of ``plan --json``, and a few more.
-RESULT_COLUMNS = ("fun", "path_length", "t_goal", "collisions", "max_obstacle_function",
-                  "certified", "sample_collision_free", "nit", "nfev", "margin", "attempts",
-                  "seconds", "success", "message", "x")
+RESULT_COLUMNS = ("fun", "path_length", "t_goal", "speed_bound", "objective", "v_max",
+                  "collisions", "max_obstacle_function", "certified", "sample_collision_free",
+                  "nit", "nfev", "margin", "attempts", "seconds", "success", "message", "x")
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,9 @@ def plan_fields(res):
     """The result columns (:data:`RESULT_COLUMNS`) of one ``plan`` result, as Python values."""
     return {
         "fun": float(res.fun), "path_length": float(res.path_length),
-        "t_goal": float(res.t_goal), "collisions": int(res.collisions),
+        "t_goal": float(res.t_goal), "speed_bound": float(res.speed_bound),
+        "objective": str(res.cost), "v_max": None if res.v_max is None else float(res.v_max),
+        "collisions": int(res.collisions),
         "max_obstacle_function": float(res.max_obstacle_function),
         "certified": bool(res.certified),
         "sample_collision_free": bool(res.sample_collision_free),
