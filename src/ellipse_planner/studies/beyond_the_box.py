@@ -41,14 +41,16 @@ def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024):
     return out
 
 
-def safe_set_study(scenario, seeds, safe_sets=SAFE_SETS, *, executor=None, **plan_options):
+def safe_set_study(scenario, seeds, safe_sets=SAFE_SETS, *, executor=None, progress=None,
+                   **plan_options):
     """``{safe_set: [plan(scenario, rng=seed, safe_set=safe_set, **plan_options) ...]}``.
 
     ``executor`` (e.g. a ``ProcessPoolExecutor``) runs the seeds in parallel; the results do
-    not depend on it (:func:`~ellipse_planner.studies.ga_tuning.run_seeds`).
+    not depend on it (:func:`~ellipse_planner.studies.ga_tuning.run_seeds`).  ``progress``
+    (anything with ``update(n)``) is advanced by one per finished plan.
     """
-    return {s: run_seeds(scenario, seeds, executor=executor, safe_set=get_safe_set(s).name,
-                         **plan_options) for s in safe_sets}
+    return {s: run_seeds(scenario, seeds, executor=executor, progress=progress,
+                         safe_set=get_safe_set(s).name, **plan_options) for s in safe_sets}
 
 
 def study_table(results):
@@ -69,9 +71,10 @@ def study_table(results):
 
 
 def tradeoff(scenario, factors, seeds, safe_sets=("box", "hull"), *, executor=None,
-             **plan_options):
+             progress=None, **plan_options):
     """Median certified fitness per safe set as every obstacle's ``(h, k, theta_bound)`` is
-    multiplied by each of ``factors``.
+    multiplied by each of ``factors``.  ``progress`` (anything with ``update(n)``) is
+    advanced by one per finished plan: ``len(factors) * len(seeds) * len(safe_sets)``.
 
     Returns
     -------
@@ -83,7 +86,8 @@ def tradeoff(scenario, factors, seeds, safe_sets=("box", "hull"), *, executor=No
         out[s] = np.empty(len(factors))
     for i, f in enumerate(factors):
         rows = study_table(safe_set_study(scaled_scenario(scenario, f), seeds, safe_sets,
-                                          executor=executor, **plan_options))
+                                          executor=executor, progress=progress,
+                                          **plan_options))
         for r in rows:
             out[r["safe_set"]][i] = r["median_fun"]
     return out

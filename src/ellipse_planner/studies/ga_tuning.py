@@ -29,6 +29,7 @@ with ``minimizer="de"``, so they share its budget rules and its repair step.
 
 from __future__ import annotations
 
+from concurrent.futures import as_completed
 from typing import NamedTuple
 
 import numpy as np
@@ -77,7 +78,7 @@ class Summary(NamedTuple):
     let_through: int            # runs that pass the sampled check but are not certified
 
 
-def run_seeds(scenario, seeds, *, executor=None, **options):
+def run_seeds(scenario, seeds, *, executor=None, progress=None, **options):
     """``[plan(scenario, rng=s, **options) for s in seeds]``: one result per seed.
 
     Parameters
@@ -90,14 +91,27 @@ def run_seeds(scenario, seeds, *, executor=None, **options):
         :mod:`ellipse_planner.sweep` runs on).  The results are the same as without it, seed
         for seed (``tests/test_sweep.py`` checks both): each run depends only on its seed.
         ``seconds`` is each run's own time.
+    progress : object with an ``update(n)`` method, optional
+        Advanced by one as each run finishes (in any order), e.g. an
+        :class:`ellipse_planner.viz.progress.Progress` or a ``tqdm`` bar; the results do not
+        depend on it.
     **options
         Passed to :func:`~ellipse_planner.planner.plan` (``minimizer``, its options,
         ``mode``, ``safe_set``, ...).
     """
     seeds = [int(s) for s in seeds]
     if executor is None:
-        return [plan(scenario, rng=s, **options) for s in seeds]
+        out = []
+        for s in seeds:
+            out.append(plan(scenario, rng=s, **options))
+            if progress is not None:
+                progress.update(1)
+        return out
     futures = [executor.submit(plan, scenario, rng=s, **options) for s in seeds]
+    if progress is not None:
+        for f in as_completed(futures):
+            f.result()  # the first failure is raised here, as below
+            progress.update(1)
     return [f.result() for f in futures]
 
 
