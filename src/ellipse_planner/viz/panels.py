@@ -4,7 +4,9 @@ Cheap redraws react to a slider when it is released (``continuous_update=False``
 expensive waits for a Run button.  Every factory returns an ``ipywidgets.interactive``: its
 ``children[:-1]`` are the controls (and the button, if any), ``children[-1]`` the output and
 ``.result`` the callback's last return value, so a notebook can drive a panel from code and
-check that the callback really ran.
+check that the callback really ran.  Each panel remembers its controls' initial values in
+``.defaults``; :func:`reset_panel` puts them back and draws that figure (what a notebook does
+after its headless slider check, so a reader meets the panel as the text describes it).
 """
 
 from __future__ import annotations
@@ -13,9 +15,17 @@ import numpy as np
 
 from ..geometry import conservativeness, uncertain_box, world_aabb
 from ..studies.box_monte_carlo import box_monte_carlo
-from .figures import FIGURE1, plot_bounding_box
+from .figures import FIGURE1
+from .study_figures import plot_uncertain_box
 
-__all__ = ["box_explorer", "box_monte_carlo_panel", "set_and_run"]
+__all__ = ["box_explorer", "box_monte_carlo_panel", "panel_values", "reset_panel", "set_and_run"]
+
+# Slider ranges of the two Figure 1 panels, and the fixed half-width of their plot [length]:
+# the exact uncertain set lies within max(a, b) + hypot(h, k) <= 6 + 2.83 of the centre, so
+# it always fits; only the box's corners can leave the frame at the most extreme settings.
+AXIS_RANGE = (0.5, 6.0)     # a, b [length]
+OFFSET_RANGE = (0.0, 2.0)   # h, k [length]
+BOX_PANEL_LIMIT = 10.0      # [length]
 
 
 def _slider(kind, value, lo, hi, step, description, fmt=None):
@@ -29,6 +39,22 @@ def _slider(kind, value, lo, hi, step, description, fmt=None):
     return cls(**opts)
 
 
+def _interactive(f, manual=False, **controls):
+    """``ipywidgets.interactive(f, **controls)`` (a Run button if ``manual``) that remembers
+    the controls' initial values in ``.defaults``."""
+    import ipywidgets as w
+
+    options = {"manual": True, "manual_name": "Run"} if manual else {}
+    panel = w.interactive(f, options, **controls)
+    panel.defaults = panel_values(panel)
+    return panel
+
+
+def panel_values(panel):
+    """The current value of every control of an ``interactive`` panel, by name."""
+    return {c._kwarg: c.value for c in panel.kwargs_widgets}
+
+
 def _close_previous(state):
     import matplotlib.pyplot as plt
 
@@ -39,10 +65,11 @@ def _close_previous(state):
 def box_explorer(*, n_ellipses=40, **start):
     """Sliders for a, b, theta, h, k, theta_bound drawing the paper's Figure 1.
 
-    Returns an ``ipywidgets.interactive`` whose ``.result`` is a dict with ``a_rb``,
-    ``b_rb``, ``aabb`` and ``box_ratio`` (box area / exact uncertain-set area).
+    The plot keeps fixed limits (+-``BOX_PANEL_LIMIT``), so a slider's effect is seen as a
+    change of size, and its title gives the box/exact area ratio.  Returns an
+    ``ipywidgets.interactive`` whose ``.result`` is a dict with ``a_rb``, ``b_rb``, ``aabb``
+    (the world AABB's half-widths) and ``box_ratio`` (box area / exact uncertain-set area).
     """
-    import ipywidgets as w
     import matplotlib.pyplot as plt
 
     p = {**FIGURE1, **start}
@@ -51,23 +78,27 @@ def box_explorer(*, n_ellipses=40, **start):
     def draw(a, b, theta_deg, h, k, theta_bound_deg):
         _close_previous(state)
         theta, tb = np.deg2rad(theta_deg), np.deg2rad(theta_bound_deg)
-        fig, ax = plt.subplots(figsize=(6.4, 6.0))
+        cons = conservativeness(a, b, theta, h, k, tb, n_psi=1024, rtol=1e-4)
+        fig, ax = plt.subplots(figsize=(6.4, 6.4))
         state["fig"] = fig
-        plot_bounding_box(a, b, theta, h, k, tb, n_ellipses=n_ellipses, ax=ax)
+        plot_uncertain_box(a, b, theta, h, k, tb, n_ellipses=n_ellipses, ax=ax,
+                           box_ratio=cons.box_ratio, limit=BOX_PANEL_LIMIT)
         plt.show()
         a_rb, b_rb = uncertain_box(a, b, theta, h, k, tb)
-        cons = conservativeness(a, b, theta, h, k, tb, n_psi=1024, rtol=1e-4)
         return {"a_rb": float(a_rb), "b_rb": float(b_rb),
                 "aabb": tuple(float(v) for v in world_aabb(a, b, theta, h, k, tb)),
                 "box_ratio": cons.box_ratio}
 
-    return w.interactive(
-        draw,
-        a=_slider("float", p["a"], 0.5, 8.0, 0.1, "a"),
-        b=_slider("float", p["b"], 0.5, 8.0, 0.1, "b"),
+    return _interactive(draw, **_figure1_sliders(p))
+
+
+def _figure1_sliders(p):
+    return dict(
+        a=_slider("float", p["a"], *AXIS_RANGE, 0.1, "a"),
+        b=_slider("float", p["b"], *AXIS_RANGE, 0.1, "b"),
         theta_deg=_slider("float", float(np.rad2deg(p["theta"])), -180.0, 180.0, 5.0, "θ [deg]"),
-        h=_slider("float", p["h"], 0.0, 3.0, 0.1, "h"),
-        k=_slider("float", p["k"], 0.0, 3.0, 0.1, "k"),
+        h=_slider("float", p["h"], *OFFSET_RANGE, 0.1, "h"),
+        k=_slider("float", p["k"], *OFFSET_RANGE, 0.1, "k"),
         theta_bound_deg=_slider("float", float(np.rad2deg(p["theta_bound"])), 0.0, 180.0, 1.0,
                                 "Θ [deg]"),
     )
@@ -77,9 +108,8 @@ def box_monte_carlo_panel(*, n=20_000, **start):
     """Run button panel: Monte-Carlo check of the box for one configuration.
 
     Returns an ``ipywidgets.interactive`` (manual); ``.result`` is the
-    :class:`~ellipse_planner.validation.BoxCheck` of the last run.
+    :class:`~ellipse_planner.studies.box_monte_carlo.BoxCheck` of the last run.
     """
-    import ipywidgets as w
     import matplotlib.pyplot as plt
 
     p = {**FIGURE1, **start}
@@ -89,24 +119,19 @@ def box_monte_carlo_panel(*, n=20_000, **start):
         _close_previous(state)
         theta, tb = np.deg2rad(theta_deg), np.deg2rad(theta_bound_deg)
         res = box_monte_carlo(a, b, theta, h, k, tb, n=n_ellipses, rng=seed, corner_fraction=0.5)
-        fig, ax = plt.subplots(figsize=(6.4, 6.0))
+        fig, ax = plt.subplots(figsize=(6.4, 6.4))
         state["fig"] = fig
-        plot_bounding_box(a, b, theta, h, k, tb, n_ellipses=60, rng=seed, ax=ax)
-        ax.set_title(f"{res.n} admissible ellipses: {res.violations} outside the box\n"
-                     f"tightness u: {res.u_ratio:.6f}, v: {res.v_ratio:.6f}", fontsize=10)
+        plot_uncertain_box(a, b, theta, h, k, tb, n_ellipses=60, rng=seed, ax=ax,
+                           limit=BOX_PANEL_LIMIT)
+        ax.set_title(f"(a, b) = ({a:g}, {b:g}), θ = {theta_deg:g}°, (h, k, Θ) = "
+                     f"({h:g}, {k:g}, {theta_bound_deg:g}°), seed {seed}\n"
+                     f"{res.n} admissible ellipses: {res.violations} outside the box; "
+                     f"tightness u {res.u_ratio:.6f}, v {res.v_ratio:.6f}", fontsize=9)
         plt.show()
         return res
 
-    return w.interactive(
-        run,
-        {"manual": True, "manual_name": "Run"},
-        a=_slider("float", p["a"], 0.5, 8.0, 0.1, "a"),
-        b=_slider("float", p["b"], 0.5, 8.0, 0.1, "b"),
-        theta_deg=_slider("float", float(np.rad2deg(p["theta"])), -180.0, 180.0, 5.0, "θ [deg]"),
-        h=_slider("float", p["h"], 0.0, 3.0, 0.1, "h"),
-        k=_slider("float", p["k"], 0.0, 3.0, 0.1, "k"),
-        theta_bound_deg=_slider("float", float(np.rad2deg(p["theta_bound"])), 0.0, 180.0, 1.0,
-                                "Θ [deg]"),
+    return _interactive(
+        run, manual=True, **_figure1_sliders(p),
         n_ellipses=_slider("int", n, 1000, 200_000, 1000, "ellipses"),
         seed=_slider("int", 0, 0, 99, 1, "seed"),
     )
@@ -126,6 +151,30 @@ def set_and_run(panel, **values):
         widget.value = value
     if getattr(panel, "manual_button", None) is not None:
         panel.manual_button.click()
+    return panel.result
+
+
+def reset_panel(panel):
+    """Put every control of a panel back at its initial value and draw; return ``.result``.
+
+    For the end of a notebook's headless slider check: the panel then shows its defaults and
+    their figure, as the notebook's text describes it.  A Run-button panel runs once; a live
+    panel redraws (once more if no control had moved, so there is always a figure).
+    """
+    defaults = getattr(panel, "defaults", None)
+    if defaults is None:
+        raise ValueError("panel has no .defaults: make it with a factory of "
+                         "ellipse_planner.viz.panels")
+    by_name = {c._kwarg: c for c in panel.kwargs_widgets}
+    moved = False
+    for name, value in defaults.items():
+        if by_name[name].value != value:
+            by_name[name].value = value
+            moved = True
+    if getattr(panel, "manual_button", None) is not None:
+        panel.manual_button.click()
+    elif not moved:
+        panel.update()
     return panel.result
 
 
@@ -180,9 +229,8 @@ def ga_panel(scenario=None, **start):
         plt.show()
         return res
 
-    return w.interactive(
-        run,
-        {"manual": True, "manual_name": "Run"},
+    return _interactive(
+        run, manual=True,
         population_size=_slider("int", p["population_size"], 10, 200, 10, "population"),
         elite_count=_slider("int", p["elite_count"], 0, 9, 1, "elite count"),
         crossover_fraction=_slider("float", p["crossover_fraction"], 0.0, 1.0, 0.05,
@@ -246,9 +294,8 @@ def robustness_panel(scenario=None, **start):
                 "perturbation": perturbation, "path_length": float(res.path_length),
                 "fun": float(res.fun), "certified": bool(res.certified)}
 
-    return w.interactive(
-        run,
-        {"manual": True, "manual_name": "Run"},
+    return _interactive(
+        run, manual=True,
         h=_slider("float", p["h"], 0.0, 0.1, 0.005, "h", ".3f"),
         k=_slider("float", p["k"], 0.0, 0.1, 0.005, "k", ".3f"),
         theta_bound_deg=_slider("float", p["theta_bound_deg"], 0.0, 45.0, 1.0, "Θ [deg]"),
@@ -270,7 +317,8 @@ def safe_set_panel(scenario=None, **start):
     of ``scenario`` (default the paper's), ``n_starts`` (GA starts per plan), a ``safe_sets``
     dropdown ("box, hull" or "box, hull, exact") and a ``seed``.  Each Run plans against each
     safe set with :func:`~ellipse_planner.planner.plan` and draws the paths side by side
-    (:func:`~ellipse_planner.figures.plot_beyond_box`).
+    (:func:`~ellipse_planner.viz.study_figures.plot_safe_set_paths`: a colour key for the
+    time, the uncertainty and seed in the title).
 
     Returns an ``ipywidgets.interactive`` (manual); ``.result`` is a dict with each safe
     set's certified ``fun`` (``inf`` if not certified) and ``gain`` (``1 - hull / box``).
@@ -281,7 +329,7 @@ def safe_set_panel(scenario=None, **start):
     from ..planner import plan
     from ..safe_sets import SAFE_SETS
     from ..scenario import paper_scenario, with_uncertainty
-    from .figures import plot_beyond_box
+    from .study_figures import plot_safe_set_paths
 
     base = paper_scenario() if scenario is None else scenario
     # "box, hull", "box, hull, exact", ...: the registered safe sets, in order, two or more.
@@ -300,16 +348,18 @@ def safe_set_panel(scenario=None, **start):
         sc = with_uncertainty(base, h=h, k=k, theta_bound=tb)
         names = [s.strip() for s in safe_sets.split(",")]
         res = {s: plan(sc, rng=seed, safe_set=s, n_starts=n_starts) for s in names}
-        axes = plot_beyond_box(sc, {s: r.x for s, r in res.items()}, highlight="hull")
+        starts = f"{n_starts} GA start" + ("s" if n_starts > 1 else "")
+        axes = plot_safe_set_paths(
+            sc, {s: r.x for s, r in res.items()},
+            uncertainty=f"h = {h:g}, k = {k:g}, Θ = {theta_bound_deg:g}°; seed {seed}, {starts}")
         state["fig"] = axes[0].figure
         plt.show()
         out = {s: float(r.fun) if r.certified else float("inf") for s, r in res.items()}
         out["gain"] = 1.0 - out["hull"] / out["box"]
         return out
 
-    return w.interactive(
-        run,
-        {"manual": True, "manual_name": "Run"},
+    return _interactive(
+        run, manual=True,
         h=_slider("float", p["h"], 0.0, 0.06, 0.005, "h", ".3f"),
         k=_slider("float", p["k"], 0.0, 0.06, 0.005, "k", ".3f"),
         theta_bound_deg=_slider("float", p["theta_bound_deg"], 0.0, 30.0, 1.0, "Θ [deg]"),
@@ -334,7 +384,6 @@ def smooth_path_panel(scenario=None, **start):
 
     Returns an ``ipywidgets.interactive`` (manual); ``.result`` is the plan's result.
     """
-    import ipywidgets as w
     import matplotlib.pyplot as plt
 
     from ..paths import bspline_path
@@ -363,9 +412,8 @@ def smooth_path_panel(scenario=None, **start):
         plt.show()
         return res
 
-    return w.interactive(
-        run,
-        {"manual": True, "manual_name": "Run"},
+    return _interactive(
+        run, manual=True,
         order=_slider("int", p["order"], 2, 6, 1, "order"),
         control_points=_slider("int", p["control_points"], 3, 10, 1, "control points"),
         v_max=_slider("float", p["v_max"], 0.3, 3.0, 0.1, "v_max", ".1f"),

@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import ellipse_points
-from .figures import box_corners, plot_bounding_box, plot_obstacle_function
+from ..geometry import ellipse_points, world_aabb
+from ..paths import resolve_path
+from .figures import box_corners, plot_beyond_box, plot_bounding_box, plot_obstacle_function
 
 __all__ = [
+    "add_time_colorbar",
     "plot_box_over_coverage",
     "plot_collisions_against_uncertainty",
     "plot_factor_study",
@@ -26,8 +28,10 @@ __all__ = [
     "plot_optimizer_comparison",
     "plot_over_coverage_over_time",
     "plot_safe_set_over_coverage",
+    "plot_safe_set_paths",
     "plot_safe_set_tradeoff",
     "plot_sampled_check_gap",
+    "plot_uncertain_box",
 ]
 
 # Line styles and markers told apart in one panel, in order.
@@ -74,6 +78,58 @@ def _step(t):
 def _same_length(name, values, n, what):
     if len(values) != n:
         raise ValueError(f"{name} must hold one value per {what}: {n} (got {len(values)})")
+
+
+# --- notebooks 01 and 02: the §3.1 box ------------------------------------------------------
+
+
+def plot_uncertain_box(a, b, theta, h, k, theta_bound, *, box_ratio=None, limit=None,
+                       n_ellipses=60, rng=0, ax=None):
+    """The paper's Figure 1 drawing for any configuration, as the box panels show it.
+
+    :func:`~ellipse_planner.viz.figures.plot_bounding_box` (nominal ellipse, admissible
+    ellipses, exact uncertain set, the paper's box and the world AABB), with a title that
+    states every parameter (and the box/exact area ratio when given), the world AABB's
+    legend entry spelled as half-widths, and fixed limits when ``limit`` is given.
+
+    Parameters
+    ----------
+    a, b : float
+        Semi-axes [length].
+    theta, theta_bound : float
+        Nominal rotation and rotation bound Θ [rad].
+    h, k : float
+        Centre uncertainty along x and y [length].
+    box_ratio : float, optional
+        Box area / exact uncertain-set area [-] (the title).
+    limit : float, optional
+        Both axes span ``[-limit, limit]`` [length] (default: matplotlib's autoscaling).
+    n_ellipses, rng
+        Random admissible ellipses drawn, and their seed.
+    ax : matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    if limit is not None and not limit > 0:
+        raise ValueError(f"limit must be > 0 (got {limit!r})")
+    ax = plot_bounding_box(a, b, theta, h, k, theta_bound, n_ellipses=n_ellipses, rng=rng,
+                           ax=ax)
+    hx, hy = (float(v) for v in world_aabb(a, b, theta, h, k, theta_bound))
+    for line in ax.get_lines():
+        if line.get_label().startswith("world AABB"):
+            line.set_label(f"world AABB, half-widths {hx:.4f} (x), {hy:.4f} (y)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)
+    if limit is not None:
+        ax.set_xlim(-limit, limit)
+        ax.set_ylim(-limit, limit)
+    title = (f"(a, b) = ({a:g}, {b:g}), θ = {np.rad2deg(theta):.0f}°, "
+             f"(h, k, Θ) = ({h:g}, {k:g}, {np.rad2deg(theta_bound):.0f}°)")
+    if box_ratio is not None:
+        title += f"\nbox area / exact uncertain-set area = {box_ratio:.3f}"
+    ax.set_title("Bounding box of an uncertain ellipse\n" + title, fontsize=10)
+    return ax
 
 
 # --- notebook 02: the §3.1 box ---------------------------------------------------------------
@@ -292,7 +348,7 @@ def plot_ga_convergence(best, mean, *, generations=None, zoom=(2.55, 3.3),
                      fontsize=10)
         ax.grid(alpha=0.3, which="both")
         ax.legend()
-    axes[0].set_ylabel("fitness PL + CF + ||x||  (margin-grown boxes)")
+    axes[0].set_ylabel("fitness PL + CF + ||x|| [-]\n(margin-grown boxes; CF is a count)")
     inset = axes[0].inset_axes([0.45, 0.35, 0.5, 0.5])
     inset.plot(best.T, color="tab:blue", alpha=0.25, lw=0.8)
     inset.plot(np.median(best, axis=0), color="k", lw=1.5)
@@ -351,7 +407,7 @@ def plot_factor_study(fitness, summaries, paper_levels=None, *, axes=None):
         ax.set_title(factor, fontsize=10)
         ax.set_xlabel("level")
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("final fitness (paper objective)")
+    axes[0].set_ylabel("final fitness PL + CF + ||x|| [-]\n(paper objective; CF is a count)")
     runs = max(s.n for s in summaries.values())
     axes[0].figure.suptitle(
         f"Final fitness over {runs} seeds per level (box: quartiles, orange: median; paper's "
@@ -396,7 +452,7 @@ def plot_optimizer_comparison(runs, *, short_names=None, seeds=None, axes=None):
     ticks = list(range(1, len(names) + 1))
     ax1.boxplot([[r.fun for r in rr] for rr in runs.values()])
     ax1.set_xticks(ticks, names)
-    ax1.set_ylabel("final fitness (paper objective)")
+    ax1.set_ylabel("final fitness PL + CF + ||x|| [-]\n(paper objective; CF is a count)")
     n_runs = sum(len(rr) for rr in runs.values())
     n_ok = sum(bool(r.certified) for rr in runs.values() for r in rr)
     certified = "all runs certified" if n_ok == n_runs else f"{n_ok}/{n_runs} runs certified"
@@ -582,6 +638,74 @@ def plot_safe_set_over_coverage(t, ratios, names, *, axes=None):
                             fontsize=11)
     if made:
         axes[0].figure.tight_layout()
+    return axes
+
+
+def add_time_colorbar(axes, t_end, *, times=None, label="time t [s]"):
+    """A colour key for figures that colour the path and the obstacles by time (viridis over
+    ``[0, t_end]`` [s], as :mod:`ellipse_planner.viz.figures` does); ``times`` [s] become its
+    ticks.  A figure that already has a colour bar keeps it and gets no second one.
+
+    Returns
+    -------
+    matplotlib.colorbar.Colorbar or None
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.cm import ScalarMappable
+
+    axes = list(np.ravel(np.asarray(axes, dtype=object)))
+    if not axes:
+        raise ValueError("axes must hold at least one Axes (got none)")
+    if not t_end > 0:
+        raise ValueError(f"t_end must be > 0 [s] (got {t_end!r})")
+    fig = axes[0].figure
+    if any(getattr(a, "_colorbar", None) is not None for a in fig.axes):
+        return None
+    mappable = ScalarMappable(norm=plt.Normalize(0.0, t_end), cmap="viridis")
+    bar = fig.colorbar(mappable, ax=axes, fraction=0.03, pad=0.02, label=label)
+    if times is not None:
+        bar.set_ticks(sorted({0.0, *map(float, times), float(t_end)}))
+    return bar
+
+
+def plot_safe_set_paths(scenario, paths, *, uncertainty=None, times=(1.5, 3.0, 4.5),
+                        path=None, axes=None):
+    """Notebook 05, sections 3 and 5: the paths planned against each safe set, side by side.
+
+    :func:`~ellipse_planner.viz.figures.plot_beyond_box` (one panel per safe set: the path
+    coloured by time, every obstacle's safe set at ``times`` with its exact uncertain set
+    filled inside and the robot's position), no panel singled out, with a colour key for the
+    time (:func:`add_time_colorbar`) and a title that states the uncertainty.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    paths : dict
+        Safe set name -> the path's free parameters.
+    uncertainty : str, optional
+        The scenario's uncertainty for the title, e.g. ``"h = k = 0.02, Θ = 10°"``.
+    times : sequence of float
+        When to draw the safe sets [s].
+    path : path family, optional
+        As in :func:`~ellipse_planner.paths.resolve_path` (default: the paper's).
+    axes : sequence of matplotlib.axes.Axes, optional
+        One per safe set.
+
+    Returns
+    -------
+    ndarray of matplotlib.axes.Axes
+    """
+    if len(paths) == 0:
+        raise ValueError("paths must hold at least one safe set (got none)")
+    axes = plot_beyond_box(scenario, paths, times=times, highlight=None, axes=axes, path=path)
+    t_end = resolve_path(scenario, path).t_goal
+    add_time_colorbar(axes, t_end, times=times,
+                      label="time t [s]: path, safe sets and robot (dots)")
+    title = ("Paths planned against each safe set; safe sets (outlines) around the exact "
+             "uncertain sets (filled) at " + ", ".join(f"{v:g}" for v in times) + " s")
+    if uncertainty:
+        title += f"\n{uncertainty}"
+    axes[0].figure.suptitle(title, fontsize=11)
     return axes
 
 
