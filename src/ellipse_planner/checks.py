@@ -1,22 +1,58 @@
 """Argument checks shared by the package: one public home, one wording.
 
-Each returns the checked value (as a float array, float or int) or raises a ``ValueError``
-(``TypeError`` for a wrong kind of object) that names the argument and the allowed range,
-the promise the README makes for the whole public API.
+Each returns the checked value (as a float array, float, int or Generator) or raises a
+``ValueError`` (``TypeError`` for a wrong kind of object) whose message starts with the
+argument's name and gives the allowed range, the promise the README makes for the whole
+public API.  Numbers are real numbers (Python's, numpy's, ``fractions.Fraction``...) or arrays
+of them: a string, a boolean or a complex number is refused rather than converted, since
+``float("5")``, ``True == 1`` and dropping an imaginary part all hide a caller's mistake.
 """
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
 
-__all__ = ["check_box_params", "check_count", "finite", "nonneg", "positive"]
+__all__ = [
+    "broadcast_shapes",
+    "check_box_params",
+    "check_count",
+    "check_rng",
+    "check_scenario",
+    "finite",
+    "nonneg",
+    "nonneg_number",
+    "positive",
+    "real_array",
+]
+
+
+def _is_real(value):
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def real_array(name, value):
+    """``value`` as a float array, refusing anything but real numbers (a TypeError)."""
+    try:
+        arr = value if isinstance(value, np.ndarray) else np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested sequences, objects numpy cannot take
+        raise TypeError(f"{name} must be a real number or an array of real numbers "
+                        f"(got {type(value).__name__})") from None
+    kind = arr.dtype.kind
+    if kind == "O" and all(_is_real(v) for v in arr.flat):
+        kind = "f"  # e.g. Fractions, or Python ints too large for int64
+    if kind not in "iuf":
+        shown = repr(value) if arr.size <= 8 else f"an array of dtype {arr.dtype}"
+        raise TypeError(f"{name} must be a real number or an array of real numbers "
+                        f"(got {shown})")
+    return arr.astype(float, copy=False)
 
 
 def nonneg(name, value):
     """``value`` as a float array, refusing NaN, negative and infinite entries."""
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(name, value)
     if np.isnan(arr).any():
         raise ValueError(f"{name} must not be NaN (got {value!r})")
     if (arr < 0).any():
@@ -28,38 +64,87 @@ def nonneg(name, value):
 
 def finite(name, value):
     """``value`` as a float array, refusing NaN and infinite entries."""
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(name, value)
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite (got {value!r})")
     return arr
 
 
+def _real_number(name, value, what):
+    if not _is_real(value) and not (isinstance(value, np.ndarray) and value.ndim == 0
+                                    and value.dtype.kind in "iuf"):
+        raise TypeError(f"{name} must be {what} (got {value!r})")
+    return float(value)
+
+
+def nonneg_number(name, value):
+    """``value`` as a float, refusing anything but one finite real number >= 0."""
+    out = _real_number(name, value, "a number >= 0")
+    if not (np.isfinite(out) and out >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0 (got {value!r})")
+    return out
+
+
 def positive(name, value):
     """``value`` as a float, refusing anything but a finite number > 0."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a number > 0 (got {value!r})")
-    value = float(value)
-    if not (np.isfinite(value) and value > 0):
+    out = _real_number(name, value, "a number > 0")
+    if not (np.isfinite(out) and out > 0):
         raise ValueError(f"{name} must be a finite number > 0 (got {value!r})")
-    return value
+    return out
 
 
 def check_count(name, value, minimum=1):
     """``value`` as an int, refusing non-integers and values below ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or int(value) != value:
-        raise ValueError(f"{name} must be an integer >= {minimum} (got {value!r})")
-    if value < minimum:
+    # int(inf) and int(nan) raise errors that do not name the argument, and float() of a huge
+    # int overflows: only a non-integral real is tested for finiteness, before int().
+    integral = isinstance(value, numbers.Integral) or (
+        _is_real(value) and math.isfinite(value) and int(value) == value)
+    if isinstance(value, bool | np.bool_) or not integral or value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum} (got {value!r})")
     return int(value)
 
 
+def check_rng(rng):
+    """``numpy.random.default_rng(rng)`` for ``None``, an integer seed >= 0 or a Generator
+    (returned as it is), with a message naming ``rng`` for anything else."""
+    if isinstance(rng, np.random.Generator) or rng is None:
+        return np.random.default_rng(rng)
+    if isinstance(rng, bool) or not isinstance(rng, numbers.Integral) or rng < 0:
+        raise ValueError(f"rng must be None, an integer seed >= 0 or a numpy Generator "
+                         f"(got {rng!r})")
+    return np.random.default_rng(int(rng))
+
+
+def check_scenario(scenario):
+    """``scenario`` itself if it is a :class:`~ellipse_planner.scenario.Scenario`."""
+    # Imported here: the scenario module itself uses these checks.
+    from .scenario import Scenario
+
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario (got {type(scenario).__name__}); "
+                        f"use paper_scenario(), load_scenario(FILE) or get_scenario(NAME)")
+    return scenario
+
+
+def broadcast_shapes(**arrays):
+    """The common shape of the keyword arrays, or a ValueError naming the first one that does
+    not broadcast with those before it."""
+    shape, names = (), []
+    for name, arr in arrays.items():
+        try:
+            shape = np.broadcast_shapes(shape, np.shape(arr))
+        except ValueError:
+            raise ValueError(f"{name} of shape {np.shape(arr)} does not broadcast with "
+                             f"{', '.join(names)} of shape {shape}") from None
+        names.append(name)
+    return shape
+
+
 def check_box_params(a, b, theta, h, k, theta_bound):
-    """The §3.1 parameters as float arrays: ``a, b, h, k, theta_bound >= 0``, ``theta`` finite."""
-    return (
-        nonneg("a", a),
-        nonneg("b", b),
-        finite("theta", theta),
-        nonneg("h", h),
-        nonneg("k", k),
-        nonneg("theta_bound", theta_bound),
-    )
+    """The §3.1 parameters as float arrays: ``a, b, h, k, theta_bound >= 0``, ``theta`` finite;
+    they must broadcast together."""
+    params = dict(a=nonneg("a", a), b=nonneg("b", b), theta=finite("theta", theta),
+                  h=nonneg("h", h), k=nonneg("k", k),
+                  theta_bound=nonneg("theta_bound", theta_bound))
+    broadcast_shapes(**params)
+    return tuple(params.values())

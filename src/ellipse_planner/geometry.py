@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import check_box_params, finite, nonneg
+from .checks import broadcast_shapes, check_box_params, finite, nonneg, real_array
 
 __all__ = [
     "AreaEstimate",
@@ -398,7 +398,9 @@ def in_uncertain_set(x, y, a, b, theta, h, k, theta_bound, *, rtol=1e-9):
     ndarray of bool
     """
     a, b, theta, h, k, tb = _scalar_params(a, b, theta, h, k, theta_bound, array_theta=True)
-    x, y, theta = np.broadcast_arrays(finite("x", x), finite("y", y), theta)
+    x, y = finite("x", x), finite("y", y)
+    broadcast_shapes(x=x, y=y, theta=theta)
+    x, y, theta = np.broadcast_arrays(x, y, theta)
     r = np.hypot(x, y).ravel()
     psi = np.arctan2(y, x).ravel()
     low, high = _rho_max(psi, a, b, theta.ravel(), h, k, tb, rtol, threshold=r)
@@ -603,10 +605,13 @@ def ellipse_signed_distance(px, py, a, b, theta=0.0, xc=0.0, yc=0.0):
     ndarray
         Signed distance [length].
     """
+    px, py = real_array("px", px), real_array("py", py)
     a, b = nonneg("a", a), nonneg("b", b)
+    theta, xc, yc = real_array("theta", theta), real_array("xc", xc), real_array("yc", yc)
+    broadcast_shapes(px=px, py=py, a=a, b=b, theta=theta, xc=xc, yc=yc)
     if (a == 0).any() or (b == 0).any():
         raise ValueError("ellipse_signed_distance needs a > 0 and b > 0")
-    dx, dy = np.asarray(px, dtype=float) - xc, np.asarray(py, dtype=float) - yc
+    dx, dy = px - xc, py - yc
     c, s = np.cos(theta), np.sin(theta)
     u, v = np.abs(c * dx + s * dy), np.abs(-s * dx + c * dy)
     swap = b > a  # work with e0 >= e1 by exchanging the axes

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import nonneg
+from .checks import check_scenario, nonneg_number
 from .paths import resolve_path, time_grid
 from .safe_sets import get_safe_set
 
@@ -54,7 +54,8 @@ class Objective:
         Path family (:mod:`ellipse_planner.paths`); default the paper's (order 2, knots
         0..10, goal at 7 s), with the scenario's start and goal.
     dt : float
-        Time step [s] of the sample grid on ``[0, t_goal]``.
+        Time step [s] of the sample grid on ``[0, t_goal]``, ``> 0``, at most
+        :data:`~ellipse_planner.paths.MAX_STEPS` steps.
     margin : float
         Added to every box half-width [length] (0 for the paper's objective; the planner uses
         a small margin so that sampled solutions can be certified in continuous time).
@@ -80,8 +81,9 @@ class Objective:
     """
 
     def __init__(self, scenario, path=None, *, dt=0.01, margin=0.0, safe_set="box"):
+        scenario = check_scenario(scenario)
         path = resolve_path(scenario, path)
-        margin = float(nonneg("margin", margin))
+        margin = nonneg_number("margin", margin)
         self.scenario, self.path, self.margin = scenario, path, margin
         self.safe_set = get_safe_set(safe_set)
         self.t = time_grid(path.t_goal, dt)  # [s]

@@ -37,7 +37,10 @@ import abc
 import numpy as np
 from scipy.interpolate import BSpline
 
+from .checks import positive, real_array
+
 __all__ = [
+    "MAX_STEPS",
     "PATH_FAMILIES",
     "PathFamily",
     "SplinePath",
@@ -51,19 +54,25 @@ __all__ = [
 ]
 
 
+MAX_STEPS = 10**6  # most steps of a sample grid: dt >= 1e-5 s on the paper's 10 s horizon
+
+
 def time_grid(t_end, dt):
     """Sample times ``0, dt, 2 dt, ..., t_end`` [s], the last one exactly ``t_end``.
 
     The paper does not give its grid; ours is ``dt = 0.01 s`` (701 samples on the paper's
-    ``[0, 7]`` s).
+    ``[0, 7]`` s).  At most :data:`MAX_STEPS` steps: a finer grid is refused, naming ``dt``
+    and the smallest step allowed, since every array on it (and the Monte Carlo's work per
+    run) grows with it.
     """
-    dt = float(dt)
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds (got {dt!r})")
+    dt = positive("dt", dt)
     t_end = float(t_end)
     if not (np.isfinite(t_end) and t_end >= 0):
         raise ValueError(f"t_end must be a finite time >= 0 [s] (got {t_end!r})")
     n = int(np.ceil(t_end / dt - 1e-9))
+    if n > MAX_STEPS:
+        raise ValueError(f"dt = {dt:g} s gives {n:.3g} steps on [0, {t_end:g}] s, more than "
+                         f"MAX_STEPS = {MAX_STEPS:.0e}: use dt >= {t_end / MAX_STEPS:.3g} s")
     t = np.minimum(np.arange(n + 1) * dt, t_end)
     t[-1] = t_end
     return t
@@ -120,9 +129,7 @@ class PathFamily(abc.ABC):
 
     def check_x(self, x):
         """``x`` as a finite float array ``(P, n_free)``; a ValueError naming ``x`` if not."""
-        if np.iscomplexobj(x):
-            raise TypeError("x must be real (got a complex array)")
-        x = np.asarray(x, dtype=float)
+        x = real_array("x", x)
         if x.ndim == 1:
             x = x[None, :]
         if x.ndim != 2 or x.shape[1] != self.n_free:

@@ -78,7 +78,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import check_count, nonneg
+from .checks import check_count, nonneg, nonneg_number
 from .geometry import ellipse_extent, uncertain_box
 
 __all__ = [
@@ -209,7 +209,7 @@ class SafeSet:
 
     def grid(self, obstacles, t, margin=0.0):
         """:class:`SafeSetGrid` of ``obstacles`` at times ``t``, grown by ``margin`` [length]."""
-        grid = SafeSetGrid(self, obstacles, t, float(nonneg("margin", margin)))
+        grid = SafeSetGrid(self, obstacles, t, nonneg_number("margin", margin))
         self.prepare(grid, obstacles)
         return grid
 
