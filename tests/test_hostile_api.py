@@ -8,23 +8,66 @@ strings, booleans and arrays that do not broadcast, naming the argument.
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ellipse_planner import paths
+from ellipse_planner.certify import certify, certify_best
 from ellipse_planner.geometry import ellipse_signed_distance, uncertain_box, world_aabb
 from ellipse_planner.objective import Objective
-from ellipse_planner.paths import time_grid
-from ellipse_planner.scenario import paper_scenario
+from ellipse_planner.paths import paper_path, time_grid
+from ellipse_planner.planner import plan
+from ellipse_planner.safe_sets import SAFE_SETS, safe_set_value
+from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid, paper_scenario
 
 # The issue's path: it runs through E2 at about t = 0.9 s (200/200 robustness runs collide).
 X_ISSUE = np.array([0.3, 0.55, 0.85, 0.3, 0.45, 0.85])
 # plan(paper_scenario(), rng=0).x: certified against the boxes with a clearance of 6e-5.
 X_PLANNED = np.array([0.2451118085121174, 0.3888199345019695, 0.8839754084787281,
                       0.04341809267354589, 0.19250274042192406, 0.5084532623587679])
+# Along y = 0 to (0.9, 0), then up x ~ 1: at least 0.25 from the obstacle of FAST_SCENARIO.
+X_AROUND = np.array([0.9, 1.0, 1.0, 0.0, 0.2, 0.6])
 
 
 def _named(exc_info, name):
     # the message starts with the argument's name, so a quoted bad value cannot pass for it
     assert str(exc_info.value).startswith(name), str(exc_info.value)
+
+
+# --- item 1: a certificate never lies -------------------------------------------------------
+
+
+def test_the_issue_path_is_not_certified_and_weakening_options_are_refused():
+    sc = paper_scenario()
+    cert = certify(sc, X_ISSUE)
+    assert not cert.certified and cert.reason == "collision" and cert.obstacle == "E2"
+    assert 0.85 < cert.t_fail < 0.95
+    with pytest.raises(ValueError, match=r"^n_initial must be an integer >= 1 \(got 0\)$"):
+        certify(sc, X_ISSUE, n_initial=0)
+    with pytest.raises(ValueError, match=r"^margin must be a finite number >= 0 \(got -1\)$"):
+        certify(sc, X_ISSUE, margin=-1)
+
+
+BAD_CERTIFY = [
+    ("margin", "0.1"), ("margin", True), ("margin", [0.0, 0.1]), ("margin", np.nan),
+    ("margin", np.inf), ("margin", None), ("margin", 1j),
+    ("min_step", 0.0), ("min_step", -1e-9), ("min_step", np.nan), ("min_step", np.inf),
+    ("min_step", "1e-9"), ("min_step", True),
+    ("n_initial", 0), ("n_initial", 1.5), ("n_initial", True), ("n_initial", "64"),
+    ("n_initial", np.nan), ("n_initial", np.inf), ("n_initial", None),
+    ("max_evaluations", 0), ("max_evaluations", 2.5), ("max_evaluations", np.inf),
+    ("max_evaluations", np.nan), ("max_evaluations", "1000"),
+    ("safe_set", None), ("safe_set", "disk"), ("safe_set", 3),
+    ("path", 3),
+]
+
+
+@pytest.mark.parametrize("name, value", BAD_CERTIFY,
+                         ids=[f"{n}={v!r}" for n, v in BAD_CERTIFY])
+def test_certify_refuses_every_bad_option_naming_it(name, value):
+    with pytest.raises((ValueError, TypeError)) as info:
+        certify(paper_scenario(), X_PLANNED, **{name: value})
+    _named(info, name)
 
 
 BAD_X = [np.ones((2, 3)), np.ones((2, 6)) * 0.5, X_PLANNED + 0j, X_PLANNED + 1j,
@@ -41,6 +84,25 @@ def test_a_bad_population_is_refused_naming_x(x):
     _named(info, "x")
 
 
+BAD_PLAN = [
+    ("dt", 0), ("dt", -0.01), ("dt", np.nan), ("dt", np.inf), ("dt", "0.01"), ("dt", True),
+    ("dt", [0.01]), ("dt", 1e-9),
+    ("margin", "a"), ("margin", True), ("margin", np.nan), ("margin", -1), ("margin", [0.1]),
+    ("rng", -1), ("rng", "abc"), ("rng", 1.5), ("rng", True),
+    ("n_certify", 0), ("n_certify", np.inf), ("max_attempts", 0), ("max_attempts", "3"),
+    ("n_starts", 0), ("n_starts", np.nan),
+    ("mode", "fast"), ("mode", None), ("mode", ["paper"]),
+    ("safe_set", "disk"), ("minimizer", "newton"),
+]
+
+
+@pytest.mark.parametrize("name, value", BAD_PLAN, ids=[f"{n}={v!r}" for n, v in BAD_PLAN])
+def test_plan_refuses_every_bad_option_naming_it(name, value):
+    with pytest.raises((ValueError, TypeError)) as info:
+        plan(paper_scenario(), **{name: value})
+    _named(info, name)
+
+
 BAD_OBJECTIVE = [("dt", 0), ("dt", "0.01"), ("dt", True), ("dt", 1e-9), ("margin", "0"),
                  ("margin", -0.1), ("margin", [0.1, 0.2]), ("safe_set", "disk"), ("path", 7)]
 
@@ -53,12 +115,125 @@ def test_objective_refuses_every_bad_option_naming_it(name, value):
     _named(info, name)
 
 
+def test_certify_best_refuses_fitness_of_the_wrong_shape():
+    sc = paper_scenario()
+    obj = Objective(sc)
+    with pytest.raises(ValueError) as info:
+        certify_best(sc, np.array([X_PLANNED, X_ISSUE]), [1.0], obj)
+    _named(info, "candidate_fun")
+
+
 def test_a_grid_of_too_many_steps_is_refused_naming_dt():
     assert paths.MAX_STEPS == 10**6
     assert time_grid(10.0, 1e-5).size == 10**6 + 1  # the finest grid on the paper's horizon
     with pytest.raises(ValueError, match=r"^dt = 1e-09 s gives 1e\+10 steps on \[0, 10\] s, "
                                          r"more than MAX_STEPS = 1e\+06: use dt >= 1e-05 s$"):
         time_grid(10.0, 1e-9)
+
+
+# The Objective on a grid of 10^5 samples over [0, horizon] (the path, then the wait at the
+# goal), built once per safe set: its collision count is the dense check.
+_DENSE = {}
+
+
+def _dense_collisions(sc, x, safe_set):
+    if safe_set not in _DENSE:
+        _DENSE[safe_set] = Objective(sc, dt=sc.horizon / 1e5, safe_set=safe_set)
+    obj = _DENSE[safe_set]
+    assert obj.t.size + obj.t_wait.size == 100_001
+    return int(obj.collisions(x)[0])
+
+
+# Paths around the obstacles, proved clear with some room, and the planned path, which grazes
+# a box: with noise, the borderline cases a false proof would show up in.
+_ROOMY = [np.array([0.5, 1.0, 1.0, 0.0, 0.0, 0.5]), np.array([0.0, 0.0, 0.5, 0.5, 1.0, 1.0])]
+_noise = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(np.array)
+_paths = st.one_of(
+    st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6).map(np.array),
+    st.tuples(st.sampled_from(_ROOMY), _noise).map(lambda p: p[0] + 0.02 * p[1]),
+    _noise.map(lambda d: X_PLANNED + 0.002 * d),
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(x=_paths, margin=st.one_of(st.just(0.0), st.floats(0.0, 0.005)),
+       min_step=st.floats(1e-9, 0.01), n_initial=st.integers(1, 300),
+       max_evaluations=st.one_of(st.integers(1, 3000), st.just(2_000_000)),
+       safe_set=st.sampled_from(sorted(SAFE_SETS)))
+def test_a_certified_path_has_no_sample_inside_a_safe_set(x, margin, min_step, n_initial,
+                                                          max_evaluations, safe_set):
+    sc = paper_scenario()
+    cert = certify(sc, x, margin=margin, min_step=min_step, n_initial=n_initial,
+                   max_evaluations=max_evaluations, safe_set=safe_set)
+    assert cert.evaluations <= max_evaluations
+    if cert.certified:
+        assert cert.clearance > 0
+        assert _dense_collisions(sc, x, safe_set) == 0
+
+
+# --- item 2: a certificate that runs out of work says so ------------------------------------
+
+
+def _fast_scenario():
+    # An obstacle that oscillates at 1e12 rad/s: no interval longer than ~1e-11 s can be
+    # proved clear, so certification runs out of work (or steps) everywhere.
+    fast = Obstacle("E", 0.1, 0.05, Sinusoid(0.5, ((0.05, 1e12, 0.0),)), Sinusoid(0.5),
+                    Sinusoid(0.0))
+    return Scenario(obstacles=(fast,))
+
+
+def test_running_out_of_work_is_not_called_a_collision():
+    sc = _fast_scenario()
+    assert Objective(sc, dt=1e-4).collisions(X_AROUND)[0] == 0  # no sample is inside
+    cert = certify(sc, X_AROUND)
+    assert not cert.certified
+    assert (cert.reason, cert.t_fail, cert.obstacle) == ("work limit", 0.0, "E")
+    assert cert.evaluations == 2_000_000  # the default limit, not a round beyond it
+    assert cert.message == "could not prove clearance near t = 0 s with E, work limit reached"
+
+
+@pytest.mark.parametrize("max_evaluations", [1, 2, 7, 63, 64, 65, 100, 129, 500, 911])
+def test_max_evaluations_is_never_overshot(max_evaluations):
+    sc = paper_scenario()
+    assert certify(sc, X_PLANNED).evaluations == 912  # what the proof needs
+    cert = certify(sc, X_PLANNED, max_evaluations=max_evaluations)
+    assert cert.evaluations == max_evaluations
+    assert not cert.certified and cert.reason == "work limit"
+    assert cert.message.startswith("could not prove clearance near t = ")
+    assert cert.message.endswith(", work limit reached")
+    assert certify(sc, X_PLANNED, max_evaluations=912).certified
+
+
+@pytest.mark.parametrize("max_evaluations", range(50, 1000, 25))
+def test_the_earliest_failure_gives_its_own_reason_and_time(max_evaluations):
+    sc = paper_scenario()
+    cert = certify(sc, X_ISSUE, max_evaluations=max_evaluations)
+    assert not cert.certified and cert.evaluations <= max_evaluations
+    if cert.reason == "collision":  # the path enters the box within a microsecond
+        (obstacle,) = (o for o in sc.obstacles if o.name == cert.obstacle)
+        t = np.linspace(cert.t_fail, cert.t_fail + 1e-6, 1001)
+        p = paper_path(sc).positions(X_ISSUE[None], t)[0]
+        assert safe_set_value(obstacle, p[:, 0], p[:, 1], t).max() > 0
+    else:
+        assert cert.reason == "work limit"
+        assert cert.t_fail <= 0.9  # no later than the collision with E2
+
+
+def test_plan_says_work_limit_and_not_collision():
+    res = plan(_fast_scenario(), rng=0, max_attempts=1, n_certify=1, max_generations=3)
+    assert not res.success and res.certificate.reason == "work limit"
+    assert "collision at" not in res.message
+    assert res.message.endswith("(best path: could not prove clearance near t = 0 s with E, "
+                                "work limit reached)"), res.message
+
+
+def test_certificate_messages():
+    sc = paper_scenario()
+    assert certify(sc, X_PLANNED).message == "certified collision-free (clearance >= 6.3e-05)"
+    assert certify(sc, X_ISSUE).message.startswith("collision at t = 0.89")
+    grazing = certify(sc, X_PLANNED, min_step=0.1)
+    assert grazing.reason == "unresolved"
+    assert grazing.message.endswith(", min_step reached")
 
 
 # --- item 13: the rest of the API -----------------------------------------------------------

@@ -33,6 +33,14 @@ alpha_i)| + k |sin(theta + alpha_i)|`` changes at most ``sqrt(h^2 + k^2) omega``
 min of functions with one Lipschitz constant keeps it.  So the refinement is the same, only
 ``g`` changes.
 
+Work limit: every round evaluates the clearance once per open interval, and the count of
+evaluations never exceeds ``max_evaluations``: when a round has more open intervals than the
+work left, only the earliest ones are evaluated, and the earliest one left over is where the
+proof stops (reason ``"work limit"``).  A certificate that fails reports its *earliest*
+failure with that failure's own reason and time: it says "collision" only where the path is
+proved inside a safe set (at ``t_fail``, or just after it across steps of ``min_step`` too
+close to the boundary to decide), never where it merely could not prove the path clear.
+
 The repair step every optimiser shares (:func:`certify_best`): rank the final population
 by fitness, keep the members that are collision-free on the samples, and certify them in
 turn; the first that passes is the result.
@@ -44,7 +52,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import check_count, nonneg, positive
+from .checks import check_count, check_scenario, nonneg_number, positive, real_array
 from .paths import resolve_path
 from .safe_sets import get_safe_set
 
@@ -62,9 +70,14 @@ class Certificate(NamedTuple):
         First time [s] from which the path cannot be proved clear (to within ``min_step``):
         every earlier instant is proved clear.
     reason : str
-        ``"certified"``; ``"collision"`` when the path is proved to be inside a safe set at
-        some time (it enters at about ``t_fail``); ``"unresolved"`` when no time was proved
-        inside but the clearance could not be proved positive (a path grazing a box).
+        Why the proof stops at ``t_fail``: ``"certified"`` (it does not); ``"collision"``
+        when the path is proved to be inside ``obstacle``'s safe set at some time and, from
+        ``t_fail`` to then, every step of at most ``min_step`` could be proved neither clear
+        nor inside (it enters there, within steps that straddle the boundary);
+        ``"unresolved"`` when a step of at most ``min_step`` starting at ``t_fail`` could be
+        proved neither clear nor inside and no such run of steps leads to a proved collision
+        (a path grazing a box); ``"work limit"`` when ``max_evaluations`` ran out with the
+        interval starting at ``t_fail`` still open.
     obstacle : str or None
         Name of the obstacle at ``t_fail``.
     clearance : float
@@ -72,7 +85,7 @@ class Certificate(NamedTuple):
         (a guaranteed distance-like margin in box coordinates); the smallest sampled
         clearance otherwise.
     evaluations : int
-        Clearance evaluations used.
+        Clearance evaluations used, at most ``max_evaluations``.
     """
 
     certified: bool
@@ -81,6 +94,17 @@ class Certificate(NamedTuple):
     reason: str
     clearance: float
     evaluations: int
+
+    @property
+    def message(self):
+        """One line for humans: what was proved, or why and where the proof stops."""
+        if self.certified:
+            return f"certified collision-free (clearance >= {self.clearance:.2g})"
+        where = f"t = {self.t_fail:.4g} s with {self.obstacle}"
+        if self.reason == "collision":
+            return f"collision at {where}"
+        why = "work limit reached" if self.reason == "work limit" else "min_step reached"
+        return f"could not prove clearance near {where}, {why}"
 
 
 def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
@@ -102,8 +126,9 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     n_initial : int
         Initial intervals per obstacle on the path, and again on the wait, ``>= 1``.
     max_evaluations : int
-        Cap on work, ``>= 1``; exceeding it reports "unresolved" at the earliest open
-        interval.
+        Cap on work (clearance evaluations), ``>= 1``, never exceeded; running out reports
+        ``"work limit"`` at the earliest interval left open.  Memory grows with it (about
+        200 bytes per evaluation of the largest round).
     safe_set : str or SafeSet
         Prove the path clear of this safe set (:mod:`ellipse_planner.safe_sets`) instead of
         the paper's box; every registered one contains the exact uncertain set.
@@ -112,9 +137,10 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     -------
     Certificate
     """
+    scenario = check_scenario(scenario)
     path = resolve_path(scenario, path)
     safe_set = get_safe_set(safe_set)
-    margin = float(nonneg("margin", margin))
+    margin = nonneg_number("margin", margin)
     min_step = positive("min_step", min_step)
     n_initial = check_count("n_initial", n_initial, 1)
     max_evaluations = check_count("max_evaluations", max_evaluations, 1)
@@ -122,26 +148,61 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     if x.shape[0] != 1:
         raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
     x = x[0]
-    v_path = float(path.speed_bound(x[None, :])[0])
     obstacles = scenario.obstacles
+    names = [o.name for o in obstacles]
+    v_path = float(path.speed_bound(x[None, :])[0])
     speeds = np.array([np.hypot(o.x.speed_bound(), o.y.speed_bound()) for o in obstacles])
+    # A speed bound that is too small makes the Lipschitz bound too small, and the proof with
+    # it (NaN or inf only ever leave intervals unproved).
+    if not v_path >= 0:
+        raise ValueError(f"path.speed_bound(x) must be >= 0 (got {v_path!r})")
+    if not (speeds >= 0).all():
+        i = int(np.argmin(speeds >= 0))
+        raise ValueError(f"scenario: the speed bound of {names[i]} must be >= 0 "
+                         f"(got {speeds[i]!r})")
+    if not obstacles:
+        return Certificate(True, None, None, "certified", np.inf, 0)
     # The path to t_goal, then (if the horizon is later) the wait at the goal, where the
     # robot is still.
     pieces = [(0.0, path.t_goal, v_path)]
     if scenario.horizon > path.t_goal:
         pieces.append((path.t_goal, float(scenario.horizon), 0.0))
     lo, hi, v_rob, who = [], [], [], []
+    room = max_evaluations  # what the first round may evaluate
     for t0, t1, v in pieces:
-        edges = np.linspace(t0, t1, n_initial + 1)
+        if room < 0:  # the first piece alone is more than the first round may evaluate
+            break
+        # When the first round cannot evaluate every initial interval, only the earliest
+        # edges are built (one interval too many, which the round leaves open), so that a
+        # huge n_initial costs no memory; these are linspace's own values.
+        m = min(n_initial, room // len(obstacles) + 1)
+        if m == n_initial:
+            edges = np.linspace(t0, t1, n_initial + 1)
+        else:
+            edges = np.arange(m + 1) * ((t1 - t0) / n_initial) + t0
+        room -= m * len(obstacles)
         lo.append(np.tile(edges[:-1], len(obstacles)))
         hi.append(np.tile(edges[1:], len(obstacles)))
-        v_rob.append(np.full(n_initial * len(obstacles), v))
-        who.append(np.repeat(np.arange(len(obstacles)), n_initial))
+        v_rob.append(np.full(m * len(obstacles), v))
+        who.append(np.repeat(np.arange(len(obstacles)), m))
     lo, hi, v_rob, who = (np.concatenate(a) for a in (lo, hi, v_rob, who))
     evaluations, worst, lowest_bound = 0, np.inf, np.inf
-    first = (np.inf, None, "certified")  # earliest failure: (time, obstacle, reason)
-    collided = False
+    first = (np.inf, -1, "certified")  # earliest failure: (time, obstacle index, reason)
+    t_inside = np.full(len(obstacles), np.inf)  # earliest time proved inside, per obstacle
+    undecided = []  # the steps of at most min_step proved neither clear nor inside
     while lo.size:
+        budget = max_evaluations - evaluations
+        if lo.size > budget:
+            # Out of work: evaluate only the earliest open intervals (in time, ties in the
+            # usual order); the earliest one left over is where the proof stops.
+            order = np.argsort(lo, kind="stable")
+            j = order[budget]
+            if lo[j] < first[0]:
+                first = (float(lo[j]), int(who[j]), "work limit")
+            keep = np.sort(order[:budget])
+            lo, hi, v_rob, who = lo[keep], hi[keep], v_rob[keep], who[keep]
+            if not lo.size:
+                break
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         p = path.positions(x[None, :], mid)[0]
         g, lip = np.empty(mid.size), np.empty(mid.size)
@@ -159,19 +220,14 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         if clear.any():
             lowest_bound = min(lowest_bound, float(bound[clear].min()))
         hit = g <= 0.0
-        collided |= bool(hit.any())
-        for mask, reason, times in ((hit, "collision", mid),
-                                    (~hit & ~clear & (2.0 * half <= min_step), "unresolved", lo)):
+        np.minimum.at(t_inside, who[hit], mid[hit])
+        stuck = ~hit & ~clear & (2.0 * half <= min_step)
+        undecided.append((lo[stuck], hi[stuck], who[stuck]))
+        for mask, reason, times in ((hit, "collision", mid), (stuck, "unresolved", lo)):
             if mask.any():
                 j = int(np.argmin(np.where(mask, times, np.inf)))
                 if times[j] < first[0]:
-                    first = (float(times[j]), obstacles[who[j]].name, reason)
-        if evaluations > max_evaluations:
-            open_ = ~clear & (lo < first[0])
-            if open_.any():
-                j = int(np.argmin(np.where(open_, lo, np.inf)))
-                first = (float(lo[j]), obstacles[who[j]].name, "unresolved")
-            break
+                    first = (float(times[j]), int(who[j]), reason)
         # Refine what is neither cleared nor too small, and only before the earliest failure;
         # of an interval whose midpoint collides, only the left half can hold an earlier one.
         split = ~clear & (2.0 * half > min_step) & (lo < first[0])
@@ -181,11 +237,34 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         hi = np.concatenate([mid[left], hi[right]])
         v_rob = np.concatenate([v_rob[left], v_rob[right]])
         who = np.concatenate([who[left], who[right]])
-    if first[1] is not None:
-        reason = "collision" if collided else first[2]
-        return Certificate(False, first[0], first[1], reason, worst, evaluations)
+    if first[1] >= 0:
+        t_fail, i, reason = first
+        if reason == "unresolved" and _enters(t_fail, t_inside[i], i, undecided, min_step):
+            reason = "collision"
+        return Certificate(False, t_fail, names[i], reason, worst, evaluations)
     clearance = lowest_bound if np.isfinite(lowest_bound) else np.inf
     return Certificate(True, None, None, "certified", clearance, evaluations)
+
+
+def _enters(t_fail, t_inside, i, undecided, min_step):
+    """Whether obstacle ``i``'s undecided steps run without a gap from ``t_fail`` to where the
+    path is proved inside (at ``t_inside``): the path enters the set there.
+
+    Where a path enters a set slowly, the clearance stays below what the Lipschitz bound can
+    prove over several steps of ``min_step`` before the first midpoint inside; those steps
+    share their ends (they all come from halving), so a run of them is found by a running
+    maximum of their right ends.
+    """
+    if not np.isfinite(t_inside):
+        return False
+    lo = np.concatenate([s[0][s[2] == i] for s in undecided])
+    hi = np.concatenate([s[1][s[2] == i] for s in undecided])
+    order = np.argsort(lo, kind="stable")
+    lo, reach = lo[order], np.maximum.accumulate(hi[order])
+    gap = np.flatnonzero(lo[1:] > reach[:-1])
+    end = reach[gap[0]] if gap.size else reach[-1]
+    # The step whose midpoint is inside starts at most min_step / 2 before it.
+    return end >= t_inside - min_step
 
 
 def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10):
@@ -209,9 +288,14 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
     (ndarray, Certificate) or (None, None)
         The first certified candidate and its certificate, or ``(None, None)``.
     """
+    scenario = check_scenario(scenario)
     n_certify = check_count("n_certify", n_certify, 1)
     candidates = objective.path.check_x(candidates)
-    order = np.argsort(np.asarray(candidate_fun, dtype=float), kind="stable")
+    candidate_fun = real_array("candidate_fun", candidate_fun)
+    if candidate_fun.shape != candidates.shape[:1]:
+        raise ValueError(f"candidate_fun must have shape {candidates.shape[:1]}, one fitness "
+                         f"per candidate (got {candidate_fun.shape})")
+    order = np.argsort(candidate_fun, kind="stable")
     pop = candidates[order]
     safe = pop[objective.collisions(pop) == 0]
     _, first = np.unique(safe, axis=0, return_index=True)

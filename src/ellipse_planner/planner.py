@@ -44,14 +44,13 @@ the true obstacles either way.
 
 from __future__ import annotations
 
-import numbers
 import time
 
 import numpy as np
 from scipy.optimize import OptimizeResult
 
 from .certify import certify, certify_best
-from .checks import check_count, nonneg
+from .checks import check_count, check_rng, check_scenario, nonneg_number
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import resolve_path
@@ -61,16 +60,6 @@ __all__ = ["DEFAULT_MARGIN", "MODES", "plan"]
 
 DEFAULT_MARGIN = 0.004  # [length] box growth used while optimising (mode "certified")
 MODES = ("certified", "paper")
-
-
-def _generator(rng):
-    """``numpy.random.default_rng(rng)`` with a message that names ``rng``."""
-    if isinstance(rng, np.random.Generator) or rng is None:
-        return np.random.default_rng(rng)
-    if isinstance(rng, bool) or not isinstance(rng, numbers.Integral) or rng < 0:
-        raise ValueError(f"rng must be None, an integer seed >= 0 or a numpy Generator "
-                         f"(got {rng!r})")
-    return np.random.default_rng(int(rng))
 
 
 def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=None,
@@ -84,7 +73,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     rng : int or numpy.random.Generator, optional
         Seed or generator; the same seed gives the identical result.
     dt : float
-        Sample step [s] of the objective's time grid on ``[0, t_goal]``.
+        Sample step [s] of the objective's time grid on ``[0, t_goal]``, ``> 0``, at most
+        :data:`~ellipse_planner.paths.MAX_STEPS` steps.
     mode : {"certified", "paper"}
         See the module docstring.
     margin : float, optional
@@ -128,18 +118,19 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         returns), ``attempts`` (runs of the chosen start), ``seconds``.
     """
     t0 = time.perf_counter()
+    scenario = check_scenario(scenario)
     safe_set = get_safe_set(safe_set)
     fmin = get_minimizer(minimizer)
-    if mode not in MODES:
+    if not isinstance(mode, str) or mode not in MODES:
         raise ValueError(f"mode must be one of {MODES} (got {mode!r})")
     n_starts = check_count("n_starts", n_starts, 1)
     max_attempts = check_count("max_attempts", max_attempts, 1)
     n_certify = check_count("n_certify", n_certify, 1)
     if margin is None:
         margin = DEFAULT_MARGIN if mode == "certified" else 0.0
-    margin = float(nonneg("margin", margin))
+    margin = nonneg_number("margin", margin)
     path = resolve_path(scenario, path)
-    gen = _generator(rng)
+    gen = check_rng(rng)
     paper_obj = Objective(scenario, path, dt=dt, safe_set=safe_set)
     bounds = path.bounds(scenario.domain)
     attempts = 1 if mode == "paper" else max_attempts
@@ -188,11 +179,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     elif mode == "paper":
         message = ("paper mode: the sampled check "
                    + ("passed" if sample_ok else f"found {rep['collisions']} colliding samples")
-                   + f", but the path is not certified ({cert.reason} at t = {cert.t_fail:.4g} s"
-                   f" with {cert.obstacle})")
+                   + f", but the path is not certified ({cert.message})")
     else:
         message = (f"no certified collision-free path found in {attempts} {name} runs "
-                   f"(best path: {cert.reason} at t = {cert.t_fail:.4g} s with {cert.obstacle})")
+                   f"(best path: {cert.message})")
     return OptimizeResult(
         x=np.asarray(chosen, dtype=float), **rep,
         t_goal=float(path.arrival_time(np.asarray(chosen)[None])[0]), certified=success,
