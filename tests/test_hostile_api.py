@@ -6,6 +6,12 @@ Items 1, 2 and 13 of issue 12: every argument of ``certify``, ``plan``, ``robust
 strings, booleans and arrays that do not broadcast, naming the argument.
 """
 
+import importlib
+import os
+import resource
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -17,8 +23,12 @@ from ellipse_planner.geometry import ellipse_signed_distance, uncertain_box, wor
 from ellipse_planner.objective import Objective
 from ellipse_planner.paths import paper_path, time_grid
 from ellipse_planner.planner import plan
+from ellipse_planner.robustness import robustness, samples_in_uncertain_set
 from ellipse_planner.safe_sets import SAFE_SETS, safe_set_value
 from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid, paper_scenario
+
+# The module, not the function that the package exports under the same name.
+rb = importlib.import_module("ellipse_planner.robustness")
 
 # The issue's path: it runs through E2 at about t = 0.9 s (200/200 robustness runs collide).
 X_ISSUE = np.array([0.3, 0.55, 0.85, 0.3, 0.45, 0.85])
@@ -77,6 +87,15 @@ BAD_X = [np.ones((2, 3)), np.ones((2, 6)) * 0.5, X_PLANNED + 0j, X_PLANNED + 1j,
 X_IDS = ["2x3", "2x6", "complex0", "complex", "strings", "bools", "nan", "none", "str"]
 
 
+@pytest.mark.parametrize("x", BAD_X, ids=X_IDS)
+@pytest.mark.parametrize("call", [certify, lambda sc, x: robustness(sc, x, runs=2)],
+                         ids=["certify", "robustness"])
+def test_a_bad_path_is_refused_naming_x(x, call):
+    with pytest.raises((ValueError, TypeError)) as info:
+        call(paper_scenario(), x)
+    _named(info, "x")
+
+
 @pytest.mark.parametrize("x", BAD_X[:1] + BAD_X[2:], ids=X_IDS[:1] + X_IDS[2:])
 def test_a_bad_population_is_refused_naming_x(x):
     with pytest.raises((ValueError, TypeError)) as info:
@@ -101,6 +120,31 @@ def test_plan_refuses_every_bad_option_naming_it(name, value):
     with pytest.raises((ValueError, TypeError)) as info:
         plan(paper_scenario(), **{name: value})
     _named(info, name)
+
+
+BAD_ROBUSTNESS = [
+    ("runs", 0), ("runs", 1.5), ("runs", True), ("runs", "500"), ("runs", np.nan),
+    ("runs", np.inf), ("runs", 10**7 + 1),
+    ("dt", 0), ("dt", "0.01"), ("dt", True), ("dt", 1e-9),
+    ("rng", -1), ("rng", "abc"), ("rng", 2.5),
+    ("keep_curves", "no"), ("keep_curves", 1), ("keep_curves", np.array([True, False])),
+    ("perturbation", "gaussian"), ("perturbation", None), ("perturbation", ["iid"]),
+    ("progress", "print"),
+]
+
+
+@pytest.mark.parametrize("name, value", BAD_ROBUSTNESS,
+                         ids=[f"{n}={v!r}" for n, v in BAD_ROBUSTNESS])
+def test_robustness_refuses_every_bad_option_naming_it(name, value):
+    with pytest.raises((ValueError, TypeError)) as info:
+        robustness(paper_scenario(), X_PLANNED, **{name: value})
+    _named(info, name)
+
+
+def test_keeping_too_many_curves_is_refused():
+    with pytest.raises(ValueError, match=r"^keep_curves=True would keep 20020000 values "
+                                         r"\(runs x samples\), more than 2e\+07: "):
+        robustness(paper_scenario(), X_PLANNED, runs=20_000, keep_curves=True)
 
 
 BAD_OBJECTIVE = [("dt", 0), ("dt", "0.01"), ("dt", True), ("dt", 1e-9), ("margin", "0"),
@@ -236,6 +280,93 @@ def test_certificate_messages():
     assert grazing.message.endswith(", min_step reached")
 
 
+# --- items 3, 6, 7: robustness in bounded memory, with progress ----------------------------
+
+
+# robustness(paper_scenario(), X_PLANNED, runs=500, rng=0) per model: the largest maximum, the
+# sum of the maxima and the worst run, as they were before the batches were sized by
+# obstacles x samples (the paper's 500 runs on five obstacles are still one batch).
+PAPER_500 = {
+    "constant": (-0.014734316284368299, -17.614881151278983, 334),
+    "iid": (-0.010962159638374176, -10.96689984156063, 175),
+    "smooth": (-0.013290887499722301, -18.802684896711447, 402),
+    "corners": (-0.008702493486462022, -11.896049418251131, 13),
+}
+
+
+@pytest.mark.parametrize("model", sorted(PAPER_500))
+def test_the_paper_study_draws_what_it_always_drew(model):
+    res = robustness(paper_scenario(), X_PLANNED, runs=500, perturbation=model, rng=0)
+    assert (res.maxima.max(), res.maxima.sum(), res.worst_run) == PAPER_500[model]
+
+
+def test_runs_are_capped_with_a_clear_message():
+    assert rb.MAX_RUNS == 10**7
+    with pytest.raises(ValueError, match=r"^runs must be at most MAX_RUNS = 1e\+07 \(got "
+                                         r"1000000000\): "):
+        robustness(paper_scenario(), X_PLANNED, runs=10**9)
+
+
+@pytest.mark.parametrize("model", ["constant", "corners", "smooth"])
+def test_slicing_a_run_in_time_changes_nothing(monkeypatch, model):
+    sc = paper_scenario()
+    monkeypatch.setattr(rb, "CHUNK_ELEMENTS", 5 * 1001)  # one whole run per batch
+    whole = robustness(sc, X_ISSUE, runs=7, perturbation=model, rng=3)
+    monkeypatch.setattr(rb, "CHUNK_ELEMENTS", 5 * 300)  # one run per batch, 300 samples at once
+    sliced = robustness(sc, X_ISSUE, runs=7, perturbation=model, rng=3)
+    for name in ("maxima", "t_max", "envelope_max", "envelope_min", "worst_curve", "curves"):
+        np.testing.assert_array_equal(getattr(sliced, name), getattr(whole, name), err_msg=name)
+    assert whole.collided_runs == 7
+
+
+def test_progress_is_reported_after_each_batch(monkeypatch):
+    monkeypatch.setattr(rb, "CHUNK_ELEMENTS", 200 * 5 * 1001)  # 200 runs per batch
+    calls = []
+    robustness(paper_scenario(), X_PLANNED, runs=450, rng=0,
+               progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(200, 450), (400, 450), (450, 450)]
+    calls.clear()
+    robustness(Scenario(obstacles=()), X_PLANNED, runs=3, progress=lambda *a: calls.append(a))
+    assert calls == [(3, 3)]
+
+
+def _limit_address_space():
+    # 3 GiB of address space: a study that is not bounded fails at once with a MemoryError
+    # instead of taking the machine's memory (it took 16 GB on 1000 obstacles).
+    resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30))
+
+
+MEMORY_STUDY = """
+import resource
+import numpy as np
+from ellipse_planner.robustness import robustness
+from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
+
+rng = np.random.default_rng(0)
+obstacles = tuple(
+    Obstacle(f"E{i}", *rng.uniform(0.005, 0.02, 2),
+             Sinusoid(rng.uniform(0, 1), ((0.05, rng.uniform(0.5, 2), 0.0),)),
+             Sinusoid(rng.uniform(0, 1)), Sinusoid(0.0, ((1.0, 1.0, 0.0),)),
+             h=0.01, k=0.01, theta_bound=0.1)
+    for i in range(1000))
+res = robustness(Scenario(obstacles=obstacles), [0.3, 0.6, 0.9, 0.05, 0.3, 0.7], runs=100,
+                 perturbation="iid", rng=0)
+print(res.runs, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+
+
+def test_robustness_on_1000_obstacles_stays_under_1_gb():
+    # Every batch of runs has the same size (two runs of 1000 obstacles x 1001 samples), so
+    # 100 runs reach the peak of any number of runs.
+    proc = subprocess.run([sys.executable, "-c", MEMORY_STUDY], capture_output=True, text=True,
+                          timeout=600, preexec_fn=_limit_address_space,
+                          env={"PATH": "", "OPENBLAS_NUM_THREADS": "1",
+                               "PYTHONPATH": os.environ.get("PYTHONPATH", "")})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    runs, peak = map(int, proc.stdout.split())
+    assert runs == 100 and peak < 2**30, f"peak RSS {peak / 2**20:.0f} MiB"
+
+
 # --- item 13: the rest of the API -----------------------------------------------------------
 
 
@@ -267,3 +398,13 @@ def test_shape_mismatches_name_the_arguments():
     with pytest.raises(ValueError, match=r"^py of shape \(2,\) does not broadcast with px of "
                                          r"shape \(5,\)$"):
         ellipse_signed_distance(np.zeros(5), np.zeros(2), 1.0, 1.0)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: certify(None, X_PLANNED), lambda: plan(None), lambda: robustness(None, X_PLANNED),
+    lambda: Objective(None), lambda: samples_in_uncertain_set(None, X_PLANNED),
+    lambda: certify("paper", X_PLANNED), lambda: plan({"obstacles": ()}),
+], ids=["certify", "plan", "robustness", "Objective", "samples", "certify-str", "plan-dict"])
+def test_a_missing_scenario_is_a_type_error_naming_it(call):
+    with pytest.raises(TypeError, match=r"^scenario must be a Scenario \(got "):
+        call()
