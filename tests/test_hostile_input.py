@@ -8,6 +8,7 @@ exit status 2 (130 for Ctrl-C), never a traceback, a hang or an overflow warning
 
 import json
 import math
+import re
 import resource
 import subprocess
 import sys
@@ -304,6 +305,37 @@ def test_non_finite_results_print_as_null(tmp_path, capsys, monkeypatch):
     got = _strict_json(out)
     assert got["fun"] is None and got["path_length"] is None and got["x"][-1] is None
     assert all(isinstance(v, float) for v in got["x"][:-1])
+
+
+# --- items 6 and 7: runs in bounded memory, progress on stderr ------------------------------
+
+
+def test_a_billion_runs_are_refused_before_any_work(capsys):
+    status, out, err = _cli(capsys, "robustness", "--runs", "1000000000")
+    assert (status, out) == (2, "")
+    assert _one_error_line(err) == ("error: argument --runs: must be at most 10000000 (got "
+                                    "1000000000) (see python -m ellipse_planner robustness "
+                                    "--help)")
+    status, out, err = _cli(capsys, "robustness", "--runs", "10000001", "--json")
+    assert status == 2 and "must be at most 10000000" in _one_error_line(err)
+
+
+PROGRESS_LINE = re.compile(r"^(robust|nominal) path: (\d+)/1200 runs, \d+ s, about \d+ s left$")
+
+
+@pytest.mark.parametrize("json_mode", [False, True], ids=["human", "json"])
+def test_robustness_reports_progress_on_stderr(capsys, json_mode):
+    status, out, err = _cli(capsys, "robustness", "--runs", "1200",
+                            *(["--json"] if json_mode else []))
+    assert status == 0, err
+    if json_mode:
+        assert _strict_json(out)["runs"] == 1200  # stdout holds the result and nothing else
+    progress = [m.groups() for m in map(PROGRESS_LINE.match, err.splitlines()) if m]
+    for label in ("robust", "nominal"):
+        done = [int(n) for who, n in progress if who == label]
+        # the first batch (a first estimate of the time left), the last, in order
+        assert done[0] == 500 and done[-1] == 1200 and done == sorted(done), err
+    assert len(progress) == len(err.splitlines()) - (0 if json_mode else 3), err
 
 
 # --- item 10: Ctrl-C ------------------------------------------------------------------------

@@ -10,6 +10,11 @@ path collides in some run.  Ctrl-C prints ``interrupted`` on stderr and exits wi
 option's value may be any spelling of a negative number (``--h -inf``, ``--seed -1e3``), so
 that it gets its own error message; a long value is cut short when an error echoes it.
 
+``robustness --runs`` takes 1 to 10,000,000 runs
+(:data:`ellipse_planner.robustness.MAX_RUNS`) and reports its progress on stderr, in
+``--json`` mode too: a line per batch of runs with the time left (at most one a second, and
+always the last), so that a long study is not silent.
+
 With ``--json``, ``plan`` and ``robustness`` print one line of strict JSON (RFC 8259, which
 has no ``Infinity`` or ``NaN``): a number that is not finite is written ``null``.  That
 happens to ``max_obstacle_function`` (and ``nominal_max_obstacle_function``) of a scenario
@@ -30,13 +35,14 @@ import numpy as np
 
 from .minimizers import MINIMIZERS
 from .paths import PATH_FAMILIES
-from .robustness import PERTURBATIONS
+from .robustness import MAX_RUNS, PERTURBATIONS
 from .safe_sets import SAFE_SETS
 from .scenario import MAX_MAGNITUDE
 
 __all__ = ["main"]
 
 PROGRESS_EVERY = 25  # generations between progress lines of `plan`
+PROGRESS_SECONDS = 1.0  # least time between progress lines of `robustness` [s]
 
 
 # Every spelling of a negative number that float() reads, "-inf" and "-1e3" included.
@@ -82,8 +88,8 @@ def _nonneg_float(text):
     return value
 
 
-def _int_at_least(minimum):
-    """argparse type: an integer >= ``minimum``."""
+def _int_at_least(minimum, maximum=None):
+    """argparse type: an integer >= ``minimum`` (and <= ``maximum``, if given)."""
 
     def parse(text):
         try:
@@ -92,13 +98,15 @@ def _int_at_least(minimum):
             raise argparse.ArgumentTypeError(f"not an integer: {_clip(text)!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {_clip(text)})")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be at most {maximum} (got {_clip(text)})")
         return value
 
     return parse
 
 
 _seed = _int_at_least(0)
-_positive_int = _int_at_least(1)
+_runs = _int_at_least(1, MAX_RUNS)
 
 
 def _finite_or_null(value):
@@ -155,8 +163,8 @@ def _parser():
     pl.add_argument("--json", action="store_true", help="print one JSON object")
     rb = sub.add_parser("robustness", help="plan, then the Monte-Carlo study on the true ellipses")
     _add_planning_options(rb)
-    rb.add_argument("--runs", type=_positive_int, default=500, metavar="R",
-                    help="simulation runs (default 500, as in the paper)")
+    rb.add_argument("--runs", type=_runs, default=500, metavar="R",
+                    help=f"simulation runs (default 500, as in the paper; at most {MAX_RUNS})")
     rb.add_argument("--perturbation", default="constant",
                     choices=PERTURBATIONS,
                     help="perturbation model (default constant)")
@@ -227,6 +235,30 @@ def _plan(args):
     return 0 if res.success else 1
 
 
+def _say(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _runs_progress(label):
+    """A ``progress`` callback for :func:`~ellipse_planner.robustness.robustness`: a line on
+    stderr per batch with the time left, at most one per PROGRESS_SECONDS but always the
+    first (the first estimate) and the last."""
+    t0 = time.perf_counter()
+    last = None  # when the last line was printed
+
+    def report(done, total):
+        nonlocal last
+        now = time.perf_counter()
+        if last is not None and done < total and now - last < PROGRESS_SECONDS:
+            return
+        last = now
+        elapsed = now - t0
+        left = elapsed / done * (total - done)
+        _say(f"{label}: {done}/{total} runs, {elapsed:.0f} s, about {left:.0f} s left")
+
+    return report
+
+
 def _robustness(args):
     from .planner import plan
     from .robustness import nominal_scenario, robustness
@@ -234,19 +266,21 @@ def _robustness(args):
     scenario = _scenario(args)
     options = _plan_options(args, scenario)
     path = options["path"]
-    say = (lambda msg: None) if args.json else (lambda msg: print(msg, file=sys.stderr,
-                                                                   flush=True))
+    say = (lambda msg: None) if args.json else _say
     t0 = time.perf_counter()
     say(f"planning against the uncertain obstacles (safe set: {args.safe_set}) ...")
     robust = plan(scenario, rng=args.seed, **options)
     say("planning against the nominal obstacles (no uncertainty) ...")
     nominal = plan(nominal_scenario(scenario), rng=args.seed, **options)
     say(f"{args.runs} runs with {args.perturbation} perturbations, both paths ...")
-    # The same seed gives both paths the same perturbations.
+    # The same seed gives both paths the same perturbations.  The runs report progress in
+    # --json mode too (on stderr): they are what can take minutes.
     res = robustness(scenario, robust.x, runs=args.runs, perturbation=args.perturbation,
-                     rng=args.seed, keep_curves=False, path=path)
+                     rng=args.seed, keep_curves=False, path=path,
+                     progress=_runs_progress("robust path"))
     nom = robustness(scenario, nominal.x, runs=args.runs, perturbation=args.perturbation,
-                     rng=args.seed, keep_curves=False, path=path)
+                     rng=args.seed, keep_curves=False, path=path,
+                     progress=_runs_progress("nominal path"))
     seconds = time.perf_counter() - t0
     if args.json:
         _print_json({
