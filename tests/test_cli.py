@@ -18,12 +18,14 @@ def test_figures_command_writes_figure1(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert png.stat().st_size > 20_000
     assert "fig1_bounding_box.png" in proc.stderr
+    # every file was renamed into place: no temporary file is left
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
 
 
 def test_figures_to_an_unwritable_place_is_a_one_line_error(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
-    assert main(["figures", "--out", str(blocker)]) == 1
+    assert main(["figures", "--out", str(blocker)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:")
 

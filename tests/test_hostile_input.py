@@ -13,6 +13,7 @@ import resource
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -336,6 +337,75 @@ def test_robustness_reports_progress_on_stderr(capsys, json_mode):
         # the first batch (a first estimate of the time left), the last, in order
         assert done[0] == 500 and done[-1] == 1200 and done == sorted(done), err
     assert len(progress) == len(err.splitlines()) - (0 if json_mode else 3), err
+
+
+# --- item 9: figures -----------------------------------------------------------------------
+
+
+def test_an_empty_out_is_refused(tmp_path, capsys, monkeypatch):
+    from ellipse_planner.viz.figures import write_figures
+
+    monkeypatch.chdir(tmp_path)
+    status, out, err = _cli(capsys, "figures", "--out", "")
+    assert (status, out) == (2, "")
+    assert _one_error_line(err) == ("error: argument --out: must name a folder (got '') "
+                                    "(see python -m ellipse_planner figures --help)")
+    with pytest.raises(ValueError, match=r"^out must name a folder \(got an empty string\)$"):
+        write_figures("")
+    assert list(tmp_path.iterdir()) == []  # nothing written into the current folder
+
+
+def test_a_dangling_symlink_as_out_is_a_one_line_error(tmp_path, capsys):
+    link = tmp_path / "figs"
+    link.symlink_to(tmp_path / "gone")
+    status, out, err = _cli(capsys, "figures", "--out", str(link))
+    assert (status, out) == (2, "")
+    assert _one_error_line(err) == (f"error: cannot write figures to '{link}': a dangling "
+                                    f"symbolic link (to '{tmp_path / 'gone'}')")
+
+
+def test_a_file_as_out_is_a_one_line_error_with_status_2(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    for out_arg, why in ((blocker, "exists and is not a folder"),
+                         (blocker / "sub", "Not a directory")):
+        status, out, err = _cli(capsys, "figures", "--out", str(out_arg))
+        assert (status, out) == (2, "")
+        assert _one_error_line(err) == f"error: cannot write figures to '{out_arg}': {why}"
+
+
+def test_a_figure_is_written_beside_and_renamed_into_place(tmp_path):
+    from ellipse_planner.viz.figures import write_figures
+
+    def stop_after_the_first(msg):
+        raise KeyboardInterrupt  # after fig1_bounding_box.png, the cheap one
+
+    with pytest.raises(KeyboardInterrupt):
+        write_figures(tmp_path, log=stop_after_the_first)
+    assert [p.name for p in tmp_path.iterdir()] == ["fig1_bounding_box.png"]
+    assert (tmp_path / "fig1_bounding_box.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_ctrl_c_while_writing_a_figure_leaves_the_old_file_whole(tmp_path, capsys, monkeypatch):
+    from matplotlib.figure import Figure
+
+    written = []
+
+    def interrupted_savefig(self, fname, **kwargs):
+        written.append(Path(fname))
+        Path(fname).write_bytes(b"half a PNG")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", interrupted_savefig)
+    old = tmp_path / "fig1_bounding_box.png"
+    old.write_bytes(b"the previous run's figure")
+    status, out, err = _cli(capsys, "figures", "--out", str(tmp_path))
+    assert (status, out, err) == (130, "", "interrupted\n")
+    # written beside the figure under another name, with the suffix that gives the format
+    (tmp,) = written
+    assert tmp.parent == tmp_path and tmp.name != old.name and tmp.suffix == ".png"
+    assert list(tmp_path.iterdir()) == [old]  # the temporary file is gone
+    assert old.read_bytes() == b"the previous run's figure"
 
 
 # --- item 10: Ctrl-C ------------------------------------------------------------------------

@@ -105,6 +105,13 @@ def _int_at_least(minimum, maximum=None):
     return parse
 
 
+def _folder(text):
+    """argparse type: a folder name, not empty (which would mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must name a folder (got {text!r})")
+    return text
+
+
 _seed = _int_at_least(0)
 _runs = _int_at_least(1, MAX_RUNS)
 
@@ -170,7 +177,8 @@ def _parser():
                     help="perturbation model (default constant)")
     rb.add_argument("--json", action="store_true", help="print one JSON object")
     fig = sub.add_parser("figures", help="regenerate the paper's figures")
-    fig.add_argument("--out", default="figures", help="output folder (default: figures/)")
+    fig.add_argument("--out", type=_folder, default="figures",
+                     help="output folder (default: figures/)")
     _add_safe_set_option(fig)
     return parser, sub.choices
 
@@ -329,9 +337,10 @@ def main(argv=None):
             try:
                 rows = write_figures(args.out, safe_set=args.safe_set,
                                      log=lambda msg: print(msg, file=sys.stderr, flush=True))
-            except OSError as exc:
-                print(f"error: cannot write figures to {args.out!r}: {exc}", file=sys.stderr)
-                return 1
+            except OSError as exc:  # a bad --out, like any bad argument: status 2
+                print(f"error: cannot write figures to {args.out!r}: {exc.strerror or exc}",
+                      file=sys.stderr)
+                return 2
             print("Reproduction (paper vs ours):")
             print(format_markdown(rows))
     except ValueError as exc:  # bad scenario files and bad values, incl. ScenarioError

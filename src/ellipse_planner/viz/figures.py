@@ -6,6 +6,10 @@ the scenario, :func:`~ellipse_planner.paths.resolve_path`)."""
 
 from __future__ import annotations
 
+import errno
+import os
+import secrets
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -405,6 +409,38 @@ def reproduction_table(planned, robust_study, nominal_study=None):
     return rows
 
 
+def _output_folder(out):
+    """``out`` as a Path to a folder, created with its parents if missing; an OSError that
+    says what is in the way (a file, a dangling symbolic link) rather than "File exists"."""
+    if isinstance(out, str) and not out.strip():
+        # Path("") is the current folder: an empty name is a slip, not a choice.
+        raise ValueError("out must name a folder (got an empty string)")
+    out = Path(out)
+    if out.is_symlink() and not out.exists():
+        raise NotADirectoryError(errno.ENOTDIR, f"a dangling symbolic link (to "
+                                 f"{os.readlink(out)!r})", str(out))
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(out))
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _write_atomically(path, write):
+    """``write(tmp)`` to a temporary file next to ``path``, then rename it to ``path``.
+
+    The rename (``os.replace``) is atomic, so a reader, or another process writing the same
+    folder, sees the old file or the new one, never a part of one; on any error, Ctrl-C
+    included, the temporary file is removed.  Its name ends with ``path``'s suffix, from
+    which matplotlib and Pillow take the format.
+    """
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.{secrets.token_hex(4)}.tmp{path.suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)  # nothing left to remove after the rename
+
+
 def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box"):
     """Regenerate every figure into ``out`` (created if missing) and return the reproduction
     table (:func:`reproduction_table` rows); progress goes to ``log``, one line per figure.
@@ -413,6 +449,10 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     box by default) and the Monte Carlo uses ``rng=seed`` too: the same seed gives the same
     figures' data.  ``fig_beyond_box.png`` shows the paths planned against all three safe
     sets side by side, with ``safe_set``'s panel framed.
+
+    Each file is written to a temporary file in ``out`` and renamed into place, so that an
+    interrupted run or two runs at once never leave a half-written file.  An empty ``out``
+    is a ValueError; a file or a dangling symbolic link in its place is an OSError.
     """
     import matplotlib.pyplot as plt
 
@@ -422,8 +462,7 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     from ..scenario import paper_scenario
 
     safe_set = get_safe_set(safe_set).name
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _output_folder(out)
     scenario = paper_scenario()
     state = {}
 
@@ -459,10 +498,10 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     for i, (name, draw) in enumerate(jobs, 1):
         path = out / name
         if name.endswith(".gif"):
-            draw(path)
+            _write_atomically(path, draw)
         else:
             fig = np.ravel(draw())[0].figure
-            fig.savefig(path, dpi=150, bbox_inches="tight")
+            _write_atomically(path, partial(fig.savefig, dpi=150, bbox_inches="tight"))
             plt.close(fig)
         log(f"[{i}/{len(jobs)}] wrote {path}")
     return reproduction_table(planned(), study(), state["nominal"])
