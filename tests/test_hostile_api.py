@@ -236,6 +236,15 @@ def test_running_out_of_work_is_not_called_a_collision():
     assert cert.message == "could not prove clearance near t = 0 s with E, work limit reached"
 
 
+def test_a_later_collision_is_not_reported_where_the_work_ran_out():
+    # The diagonal runs through the fast obstacle at t = 3.5 s, and starts 0.6 away from it:
+    # this gave "collision at t = 0 s" after 3.77 million evaluations.
+    x = np.array([2, 4, 6, 2, 4, 6]) / 7
+    cert = certify(_fast_scenario(), x)
+    assert (cert.reason, cert.t_fail, cert.evaluations) == ("work limit", 0.0, 2_000_000)
+    assert cert.message == "could not prove clearance near t = 0 s with E, work limit reached"
+
+
 @pytest.mark.parametrize("max_evaluations", [1, 2, 7, 63, 64, 65, 100, 129, 500, 911])
 def test_max_evaluations_is_never_overshot(max_evaluations):
     sc = paper_scenario()
