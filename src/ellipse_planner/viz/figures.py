@@ -119,12 +119,12 @@ def plot_bounding_box(
         hx, hy = world_aabb(a, b, theta, h, k, theta_bound)
         aabb = box_corners(hx, hy)
         ax.plot(aabb[:, 0], aabb[:, 1], color="tab:green", lw=1.2, ls="--",
-                label=f"world AABB: {hx:.4f} x {hy:.4f}")
+                label=f"world AABB, half-widths {hx:.4f}, {hy:.4f}")
     ax.set_aspect("equal")
     ax.set_xlabel("x [length]")
     ax.set_ylabel("y [length]")
     ax.set_title(
-        f"Bounding box of an uncertain ellipse (paper Fig. 1)\n"
+        f"Bounding box of an uncertain ellipse\n"
         f"(a, b) = ({a:g}, {b:g}), θ = {np.rad2deg(theta):.0f}°, "
         f"(h, k, Θ) = ({h:g}, {k:g}, {np.rad2deg(theta_bound):.0f}°)",
         fontsize=10,
@@ -263,7 +263,8 @@ def plot_monte_carlo(result, *, ax=None, title=None, max_curves=500, label="runs
         hit = sel.max(axis=1) > 0
         colours = np.where(hit[:, None], np.array([[0.84, 0.15, 0.16, 0.35]]),
                            np.array([[0.12, 0.47, 0.71, 0.05]]))
-        ax.add_collection(LineCollection(segs, colors=colours, lw=0.6))
+        # 500 curves: rasterized inside a vector PDF, which stays small
+        ax.add_collection(LineCollection(segs, colors=colours, lw=0.6, rasterized=True))
     ax.fill_between(t, result.envelope_min, result.envelope_max, color="tab:blue", alpha=0.08,
                     label=f"envelope of {result.runs} {label}")
     ax.plot(t, result.envelope_max, color="tab:blue", lw=1.2)
@@ -281,7 +282,7 @@ def plot_monte_carlo(result, *, ax=None, title=None, max_curves=500, label="runs
     ax.set_xlabel("t [s]")
     ax.set_ylabel("obstacle function on the true ellipses [length]")
     ax.set_title(title or f"Obstacle function over {result.runs} simulation runs "
-                 f"({result.perturbation} perturbations; paper Fig. 3)", fontsize=10)
+                 f"({result.perturbation} perturbations)", fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     return ax
@@ -494,23 +495,28 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
                  for s in SAFE_SETS}
         return plot_beyond_box(scenario, paths, highlight=safe_set)
 
+    # (file, drawing, also as PDF): the paper's figures get a vector copy for a manuscript.
     jobs = [
-        ("fig1_bounding_box.png", plot_bounding_box),
-        ("fig2_obstacle_function.png", lambda: plot_obstacle_function(scenario, planned().x)),
-        ("fig3_monte_carlo_500.png", lambda: plot_monte_carlo(study())),
-        ("fig_path.png", lambda: plot_path(scenario, planned().x)),
-        ("path_animation.gif", gif),
-        ("fig_beyond_box.png", beyond_box),
+        ("fig1_bounding_box.png", plot_bounding_box, True),
+        ("fig2_obstacle_function.png", lambda: plot_obstacle_function(scenario, planned().x),
+         True),
+        ("fig3_monte_carlo_500.png", lambda: plot_monte_carlo(study()), True),
+        ("fig_path.png", lambda: plot_path(scenario, planned().x), True),
+        ("path_animation.gif", gif, False),
+        ("fig_beyond_box.png", beyond_box, False),
     ]
-    for i, (name, draw) in enumerate(jobs, 1):
+    for i, (name, draw, pdf) in enumerate(jobs, 1):
         path = out / name
         if name.endswith(".gif"):
             _write_atomically(path, draw)
         else:
             fig = np.ravel(draw())[0].figure
             _write_atomically(path, partial(fig.savefig, dpi=150, bbox_inches="tight"))
+            if pdf:
+                _write_atomically(path.with_suffix(".pdf"),
+                                  partial(fig.savefig, bbox_inches="tight"))
             plt.close(fig)
-        log(f"[{i}/{len(jobs)}] wrote {path}")
+        log(f"[{i}/{len(jobs)}] wrote {path}" + (" and its .pdf" if pdf else ""))
     log("timing one objective evaluation ...")
     obj = Objective(scenario)
     rows = reproduction_rows(planned(), study(), state["nominal"],
@@ -518,7 +524,8 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
                              samples=obj.t.size, obstacles=len(scenario.obstacles),
                              continuous_max=obj.continuous_maximum(planned().x))
     table = out / "reproduction.md"
-    table.write_text("Reproduction (paper vs ours), written by `make figures`:\n\n"
-                     + format_markdown(rows) + "\n", encoding="utf-8")
+    text = ("Reproduction (paper vs ours), written by `make figures`:\n\n"
+            + format_markdown(rows) + "\n")
+    _write_atomically(table, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     log(f"wrote {table}")
     return rows
