@@ -382,8 +382,11 @@ def test_a_figure_is_written_beside_and_renamed_into_place(tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         write_figures(tmp_path, log=stop_after_the_first)
-    assert [p.name for p in tmp_path.iterdir()] == ["fig1_bounding_box.png"]
+    # The figure and its PDF copy, whole, and no temporary file left beside them.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig1_bounding_box.pdf",
+                                                          "fig1_bounding_box.png"]
     assert (tmp_path / "fig1_bounding_box.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "fig1_bounding_box.pdf").read_bytes()[:5] == b"%PDF-"
 
 
 def test_ctrl_c_while_writing_a_figure_leaves_the_old_file_whole(tmp_path, capsys, monkeypatch):
