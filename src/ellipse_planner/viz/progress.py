@@ -6,15 +6,17 @@ notebook, nbval and the repository page show that line and no widget.  Anywhere 
 (a script, the command line, no ipywidgets) only that final line is printed.
 
 :class:`Progress` is the counter (``update(n)``, as a ``tqdm`` bar has, so the study helpers
-that take ``progress=`` accept either); :func:`progress` wraps an iterable with one.
+that take ``progress=`` accept either); :func:`progress` wraps an iterable with one, and
+:func:`run_tasks` calls a list of tasks (in a loop or on an executor) with one.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from concurrent.futures import as_completed
 
-__all__ = ["Progress", "progress"]
+__all__ = ["Progress", "progress", "run_tasks"]
 
 _MODES = ("auto", "widget", "text")
 
@@ -152,3 +154,37 @@ def progress(iterable, desc="steps", *, total=None, mode="auto", file=None):
         for item in iterable:
             yield item
             bar.update()
+
+
+def run_tasks(tasks, desc="tasks", *, executor=None, mode="auto", file=None):
+    """``[task() for task in tasks]`` while a :class:`Progress` counts the finished ones.
+
+    Parameters
+    ----------
+    tasks : sequence of callables without arguments
+        E.g. ``functools.partial(robustness, scenario, x, runs=500, rng=0)``; on a process
+        pool each must pickle (a module-level function with picklable arguments does).
+    desc, mode, file
+        As for :class:`Progress`.
+    executor : concurrent.futures.Executor, optional
+        Runs the tasks in parallel; the results come back in the order of ``tasks`` either
+        way, so they are the same as without it when each task depends only on its
+        arguments.
+
+    >>> run_tasks([lambda: 1, lambda: 2], "tasks", mode="text")  # doctest: +ELLIPSIS
+    2 tasks in ... s
+    [1, 2]
+    """
+    tasks = list(tasks)
+    with Progress(len(tasks), desc, mode=mode, file=file) as bar:
+        if executor is None:
+            out = []
+            for task in tasks:
+                out.append(task())
+                bar.update()
+            return out
+        futures = [executor.submit(task) for task in tasks]
+        for f in as_completed(futures):
+            f.result()  # the first failure is raised here
+            bar.update()
+        return [f.result() for f in futures]
