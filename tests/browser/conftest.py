@@ -10,14 +10,21 @@ from __future__ import annotations
 import shutil
 
 import pytest
-from jupyterlab_harness import ARTIFACTS, CHROMIUM_ARGS, notebook_dir, running_lab
+from jupyterlab_harness import ARTIFACTS, CHROMIUM_ARGS, copy_notebooks, notebook_dir, running_lab
 
 
 @pytest.fixture
 def lab_server(tmp_path, request):
-    """A JupyterLab serving the notebook folder, isolated in ``tmp_path``, stopped afterwards."""
+    """A JupyterLab serving a copy of the notebook folder, isolated in ``tmp_path``, stopped
+    afterwards.
+
+    The copy is what JupyterLab opens, runs and may save (autosave is off as well), so the
+    tracked notebooks are never rewritten half-run; ``test_tracked_notebooks_untouched``
+    checks it.  Notebook 06 finds ``benchmarks/results_ompl.json`` next to the installed
+    package's source, so the copy needs nothing else."""
+    root = copy_notebooks(notebook_dir(), tmp_path / "notebooks")
     try:
-        with running_lab(tmp_path, notebook_dir()) as server:
+        with running_lab(tmp_path, root) as server:
             yield server
     finally:
         log = tmp_path / "jupyterlab.log"

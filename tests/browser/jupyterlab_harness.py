@@ -8,6 +8,7 @@ kernels leak in.  ``running_lab`` stops it (and its kernels) on exit, also on an
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import secrets
@@ -47,6 +48,9 @@ LAB_OVERRIDES = {
     },
     # Every cell stays attached to the DOM, so the error scan sees all of them.
     "@jupyterlab/notebook-extension:tracker": {"windowingMode": "none"},
+    # The server works on copies anyway (copy_notebooks); no autosave keeps even those as
+    # they were copied.
+    "@jupyterlab/docmanager-extension:plugin": {"autosave": False},
 }
 
 SERVER_START_TIMEOUT = 90.0  # [s]
@@ -69,6 +73,18 @@ def notebook_dir() -> Path:
     if not path.is_dir():
         raise ValueError(f"ELLIPSE_NOTEBOOK_DIR must be a folder, got {str(path)!r}")
     return path
+
+
+def tracked_notebooks() -> dict[str, str]:
+    """SHA-256 of every notebook in the repository's ``notebooks/``, by file name."""
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted((REPO / "notebooks").glob("*.ipynb"))}
+
+
+def copy_notebooks(src: Path, dst: Path) -> Path:
+    """Copy the notebooks of ``src`` (no checkpoints) to ``dst`` and return ``dst``."""
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    return dst
 
 
 @dataclass

@@ -1,12 +1,14 @@
 """The notebooks' slider panels, end to end in JupyterLab as a user drives them.
 
-For each notebook: open it in a fresh JupyterLab, Run All, wait for the kernel to go idle,
-check that no cell shows an error; then for every ``ipywidgets.interactive`` panel (the
-``widget-interact`` box the package's slider factories return): get a figure (pressing Run
-first if the panel's output is empty), move the first slider with the keyboard, press Run
-where the panel has one, wait until the kernel is idle and the figure has stopped changing,
-and assert that the figure's image data changed.  Screenshots of each panel before and after
-go to ``test-artifacts/browser/``.
+For each notebook: open a copy of it in a fresh JupyterLab, Run All, wait for the kernel to
+go idle, check that no cell shows an error; then for every ``ipywidgets.interactive`` panel
+(the ``widget-interact`` box the package's slider factories return): check that it shows a
+figure after Run All (each notebook puts its panels back at their defaults, with a figure,
+after its headless check), move the first slider with the keyboard, press Run where the panel
+has one, wait until the kernel is idle and the figure has stopped changing, and assert that
+the figure's image data changed.  Screenshots of each panel after Run All (``-before``) and
+after the slider moved (``-after``) go to ``test-artifacts/browser/``.  The last test checks
+that the tracked notebooks are byte for byte as they were before the first.
 
 Knobs (environment): ``ELLIPSE_BROWSER_TESTS=1`` runs these tests (``make test-browser``
 sets it); ``ELLIPSE_NOTEBOOK_DIR`` points them at another folder of notebooks (e.g. a copy
@@ -22,20 +24,22 @@ import re
 import time
 
 import pytest
-from jupyterlab_harness import ARTIFACTS, env_float, notebook_dir
+from jupyterlab_harness import ARTIFACTS, env_float, notebook_dir, tracked_notebooks
 
 pytestmark = pytest.mark.skipif(
     os.environ.get("ELLIPSE_BROWSER_TESTS") != "1",
     reason="browser end-to-end test: run `make test-browser` (sets ELLIPSE_BROWSER_TESTS=1)",
 )
 
-# The four notebooks the workbook promises, each with at least one slider panel; any other
+# The notebooks the workbook promises, each with at least one slider panel; any other
 # notebook in the folder is tested too (and skipped if it has no panel).
 NOTEBOOKS = [
     "01_derivation_check.ipynb",
     "02_box_monte_carlo.ipynb",
     "03_ga_tuning.ipynb",
     "04_robustness_500.ipynb",
+    "05_beyond_the_box.ipynb",
+    "06_richer_paths_vs_sampling.ipynb",
 ]
 
 RUN_ALL_TIMEOUT = env_float("ELLIPSE_BROWSER_RUN_ALL_TIMEOUT", 1200.0)  # [s]
@@ -71,6 +75,12 @@ STATE_JS = r"""
           dialog: dialog ? dialog.textContent.trim() : null, prompts, errors};
 }
 """
+
+
+@pytest.fixture(scope="module", autouse=True)
+def tracked_before():
+    """The tracked notebooks' hashes before the first browser test of the session."""
+    return tracked_notebooks()
 
 
 def _cases():
@@ -242,11 +252,11 @@ def test_sliders_redraw_in_jupyterlab(name, lab_server, page):
     for index in range(n_panels):
         t1 = time.monotonic()
         panel = Panel(nb, index)
-        before = panel.image_src()
-        if before is None and panel.manual:
-            before = panel.press_run()  # the notebook cleared the output: draw a baseline
-        assert before is not None, (f"{panel.label}: the panel shows no figure after Run All "
-                                    f"(manual={panel.manual}); browser errors: {page_errors}")
+        before = panel.settle("Run All")
+        assert before is not None, (
+            f"{panel.label}: the panel shows no figure after Run All (manual={panel.manual}): "
+            "after its headless check a notebook must put the panel back at its defaults "
+            f"with a figure (viz.panels.reset_panel); browser errors: {page_errors}")
         panel.screenshot("before")
 
         description, v0, v1 = panel.move_first_slider()
@@ -265,3 +275,12 @@ def test_sliders_redraw_in_jupyterlab(name, lab_server, page):
     print(f"{name}: opened in {t_open:.1f} s, Run All {t_run:.1f} s; " + "; ".join(timings))
     if page_errors:
         print(f"{name}: JavaScript errors in the page (not failing the test): {page_errors}")
+
+
+def test_tracked_notebooks_untouched(tracked_before):
+    """JupyterLab ran copies: the repository's notebooks are byte-identical to before."""
+    after = tracked_notebooks()
+    changed = sorted(name for name in set(tracked_before) | set(after)
+                     if tracked_before.get(name) != after.get(name))
+    assert not changed, (f"the browser tests changed tracked notebooks {changed}: they must "
+                         "run on copies (tests/browser/conftest.py, lab_server)")
