@@ -218,7 +218,7 @@ def ga_panel(scenario=None, **start):
         ax1.semilogy(gens, res.history["mean"], color="tab:orange", label="population mean")
         ax1.semilogy(gens, res.history["best"], color="tab:blue", lw=2, label="best")
         ax1.set_xlabel("generation")
-        ax1.set_ylabel("fitness PL + CF + ||x|| (margin-grown boxes)")
+        ax1.set_ylabel("fitness PL + CF + ||x|| [-]\n(margin-grown boxes; CF is a count)")
         ax1.set_title(f"GA convergence (last run of {res.attempts}): {res.nit} generations, "
                       f"{res.nfev} evaluations", fontsize=10)
         ax1.legend()
