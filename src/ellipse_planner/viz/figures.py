@@ -406,9 +406,8 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
         ax.set_title(f"planned against the {name}: fitness {rep['fun']:.4f}, "
                      f"PL {rep['path_length']:.4f}", fontsize=10)
         ax.grid(alpha=0.3)
-        if name == highlight:
-            for spine in ax.spines.values():
-                spine.set_linewidth(3.0)
+        if name == highlight:  # named in the title, not by an unexplained thick frame
+            ax.set_title(ax.get_title() + " (the figures' safe set)", fontsize=10)
     axes[0].figure.suptitle("Safe sets (outlines) around the exact uncertain sets (filled) at "
                             + ", ".join(f"{v:g}" for v in times) + " s", fontsize=11)
     return axes
