@@ -55,6 +55,14 @@ def panel_values(panel):
     return {c._kwarg: c.value for c in panel.kwargs_widgets}
 
 
+def _controls(panel, defaults, start):
+    """``defaults`` overridden by ``start``; a ValueError naming the first unknown control."""
+    unknown = sorted(set(start) - set(defaults))
+    if unknown:
+        raise ValueError(f"{panel} has no control {unknown[0]!r}")
+    return {**defaults, **start}
+
+
 def _close_previous(state):
     import matplotlib.pyplot as plt
 
@@ -199,12 +207,9 @@ def ga_panel(scenario=None, **start):
 
     if scenario is None:
         scenario = paper_scenario()
-    p = {"population_size": 40, "elite_count": 2, "crossover_fraction": 0.8,
-         "mutation": "adaptfeasible", "seed": 0, **start}
-    unknown = sorted(set(p) - {"population_size", "elite_count", "crossover_fraction",
-                               "mutation", "seed"})
-    if unknown:
-        raise ValueError(f"ga_panel has no control {unknown[0]!r}")
+    p = _controls("ga_panel", {"population_size": 40, "elite_count": 2,
+                               "crossover_fraction": 0.8, "mutation": "adaptfeasible",
+                               "seed": 0}, start)
     state = {}
 
     def run(population_size, elite_count, crossover_fraction, mutation, seed):
@@ -267,11 +272,9 @@ def robustness_panel(scenario=None, **start):
     from .figures import plot_monte_carlo, plot_path
 
     base = paper_scenario() if scenario is None else scenario
-    p = {"h": 0.02, "k": 0.02, "theta_bound_deg": 10.0, "runs": 500, "perturbation": "constant",
-         "seed": 0, **start}
-    unknown = sorted(set(p) - {"h", "k", "theta_bound_deg", "runs", "perturbation", "seed"})
-    if unknown:
-        raise ValueError(f"robustness_panel has no control {unknown[0]!r}")
+    p = _controls("robustness_panel", {"h": 0.02, "k": 0.02, "theta_bound_deg": 10.0,
+                                       "runs": 500, "perturbation": "constant", "seed": 0},
+                  start)
     state = {}
 
     def run(h, k, theta_bound_deg, runs, perturbation, seed):
@@ -335,11 +338,9 @@ def safe_set_panel(scenario=None, **start):
     # "box, hull", "box, hull, exact", ...: the registered safe sets, in order, two or more.
     names = list(SAFE_SETS)
     choices = [", ".join(names[:i]) for i in range(2, len(names) + 1)]
-    p = {"h": 0.02, "k": 0.02, "theta_bound_deg": 10.0, "n_starts": 1,
-         "safe_sets": "box, hull", "seed": 0, **start}
-    unknown = sorted(set(p) - {"h", "k", "theta_bound_deg", "n_starts", "safe_sets", "seed"})
-    if unknown:
-        raise ValueError(f"safe_set_panel has no control {unknown[0]!r}")
+    p = _controls("safe_set_panel", {"h": 0.02, "k": 0.02, "theta_bound_deg": 10.0,
+                                     "n_starts": 1, "safe_sets": "box, hull", "seed": 0},
+                  start)
     state = {}
 
     def run(h, k, theta_bound_deg, n_starts, safe_sets, seed):
@@ -393,10 +394,8 @@ def smooth_path_panel(scenario=None, **start):
 
     if scenario is None:
         scenario = paper_scenario()
-    p = {"order": 4, "control_points": 7, "v_max": 1.5, "seed": 0, **start}
-    unknown = sorted(set(p) - {"order", "control_points", "v_max", "seed"})
-    if unknown:
-        raise ValueError(f"smooth_path_panel has no control {unknown[0]!r}")
+    p = _controls("smooth_path_panel", {"order": 4, "control_points": 7, "v_max": 1.5,
+                                        "seed": 0}, start)
     state = {}
 
     def run(order, control_points, v_max, seed):
