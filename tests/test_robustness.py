@@ -6,6 +6,7 @@ import pytest
 from ellipse_planner import ellipse_points, in_uncertain_set, paper_scenario, plan
 from ellipse_planner.geometry import ellipse_signed_distance
 from ellipse_planner.robustness import (
+    CURVE_TOLERANCE,
     PERTURBATIONS,
     nominal_scenario,
     robustness,
@@ -95,7 +96,14 @@ def test_nominal_path_collides_and_zero_uncertainty_is_exact(planned):
     ref = np.max([ellipse_signed_distance(*nominal_path_points(sc, nominal.x, t).T, o.a, o.b,
                                           o.theta(t), o.x(t), o.y(t)) for o in sc.obstacles],
                  axis=0)
-    np.testing.assert_allclose(zero.curves, np.broadcast_to(ref, zero.curves.shape), atol=1e-15)
+    np.testing.assert_allclose(zero.worst_curve, ref, atol=1e-15)
+    np.testing.assert_array_equal(zero.maxima, np.full(3, zero.worst_curve.max()))
+    # The other runs' curves are exact where they are at least -CURVE_TOLERANCE, upper bounds
+    # below it elsewhere.
+    near = zero.curves >= -CURVE_TOLERANCE
+    np.testing.assert_allclose(zero.curves[near], np.broadcast_to(ref, zero.curves.shape)[near],
+                               atol=1e-15)
+    assert np.all(zero.curves >= ref - 1e-15)
 
 
 def nominal_path_points(sc, x, t):

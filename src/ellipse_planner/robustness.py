@@ -45,7 +45,7 @@ from .checks import check_count, check_rng, check_scenario
 from .geometry import ellipse_signed_distance, in_uncertain_set
 from .paths import resolve_path, time_grid
 
-__all__ = ["CHUNK_ELEMENTS", "MAX_CURVES", "MAX_RUNS", "PERTURBATIONS", "RobustnessResult",
+__all__ = ["CHUNK_ELEMENTS", "CURVE_TOLERANCE", "MAX_CURVES", "MAX_RUNS", "PERTURBATIONS", "RobustnessResult",
            "nominal_scenario", "robustness", "samples_in_uncertain_set", "scaled_scenario"]
 
 PERTURBATIONS = ("constant", "iid", "smooth", "corners")
@@ -56,6 +56,10 @@ MAX_CURVES = 20_000_000  # run x sample values that keep_curves may keep: 160 MB
 CHUNK_ELEMENTS = 2_600_000
 _RUN_CHUNK = 500  # most runs per batch
 _SD_BATCH = 2**18  # exact signed distances per call: their temporaries stay small
+CURVE_TOLERANCE = 1e-3  # [length] curve values at or above -CURVE_TOLERANCE are exact
+_NEWTON_STEPS = 4  # from the radial projection: then the bounds are at round-off
+_BOUND_BATCH = 2**14
+_ROUNDOFF = 1e-12  # round-off allowance of the bounds, relative to the coordinates' size
 
 
 class RobustnessResult(NamedTuple):
@@ -132,39 +136,175 @@ def _draw(rng, model, n_runs, n_obs):
     return w, omega, phase
 
 
-def _perturbations(rng, model, drawn, shape, t, bounds):
-    """Offsets ``(x_U, y_U, theta_U)`` at the samples ``t``, shape ``(3, R, O, T or 1)``."""
+def _offsets(model, drawn, u, t, bounds, oi, ti):
+    """Offsets ``(x_U, y_U, theta_U)`` at the (obstacle, sample) pairs ``(oi, ti)``
+    (indices into the obstacles and into ``t``), shape ``(3, R, P)``, from a batch's draws
+    (:func:`_draw`) and, for "iid", its uniform draws ``u`` ``(3, R, O, T)``.
+
+    Each value comes from the same floating-point operations as when every (run, obstacle,
+    sample) triple was evaluated, so the offsets at the pairs are the same numbers bit for
+    bit; "smooth" evaluates its sinusoids only at the pairs."""
+    scale = bounds[:, None, oi]  # (3, 1, P)
     if model in ("constant", "corners"):
-        return drawn * bounds
+        return drawn[:, :, oi, 0] * scale
     if model == "iid":
-        u = rng.uniform(-1.0, 1.0, size=(3, *shape, t.size))
-    else:  # smooth: a convex combination of three sinusoids, |u| <= 1
-        w, omega, phase = drawn
-        arg = omega[..., None] * t
-        arg += phase[..., None]
-        u = np.einsum("crok,crokt->crot", w, np.sin(arg, out=arg))
-    u *= bounds
-    return u
+        return u[:, :, oi, ti] * scale
+    # smooth: a convex combination of three sinusoids, |u| <= 1
+    w, omega, phase = (d[:, :, oi] for d in drawn)  # (3, R, P, 3)
+    arg = omega * t[ti][:, None]
+    arg += phase
+    sin = np.sin(arg, out=arg)
+    out = w[..., 0] * sin[..., 0] + w[..., 1] * sin[..., 1] + w[..., 2] * sin[..., 2]
+    out *= scale
+    return out
 
 
-def _obstacle_function(pos, nominal, du, a, b):
-    """The true obstacle function ``(R, T)`` of a batch: positions ``(T, 2)``, nominal
-    centres and rotations ``(O, 3, T)``, offsets ``du`` ``(3, R, O, T or 1)``."""
-    xc = nominal[:, 0] + du[0]  # (R, O, T)
-    yc = nominal[:, 1] + du[1]
-    th = nominal[:, 2] + du[2]
-    r = np.hypot(pos[:, 0] - xc, pos[:, 1] - yc)
-    lower = (np.minimum(a, b) - r).max(axis=1, keepdims=True)  # (R, 1, T): some obstacle
-    cand = (np.maximum(a, b) - r) >= lower
-    del r
-    ri, oi, ti = np.nonzero(cand)
-    del cand
-    f = np.full((du.shape[1], pos.shape[0]), -np.inf)
-    for k in range(0, ri.size, _SD_BATCH):
-        r_, o_, t_ = ri[k:k + _SD_BATCH], oi[k:k + _SD_BATCH], ti[k:k + _SD_BATCH]
-        sd = ellipse_signed_distance(pos[t_, 0], pos[t_, 1], a[0, o_, 0], b[0, o_, 0],
-                                     th[r_, o_, t_], xc[r_, o_, t_], yc[r_, o_, t_])
-        np.maximum.at(f, (r_, t_), sd)
+def _run(model, drawn, u, j):
+    """The draws of run ``j`` of a batch, as a batch of one."""
+    if model == "smooth":
+        drawn = tuple(d[:, j:j + 1] for d in drawn)
+    elif drawn is not None:
+        drawn = drawn[:, j:j + 1]
+    return drawn, None if u is None else u[:, j:j + 1]
+
+
+def _pairs(pos, nominal, a_min, a_max, rho, slack):
+    """The broad phase: the (obstacle, sample) pairs that can be the maximum at their sample
+    in some run, whatever the offsets.
+
+    With ``r`` the distance from the robot to the nominal centre, every admissible ellipse's
+    signed distance lies in ``[min(a, b) - r - rho, max(a, b) - r + rho]``, ``rho =
+    hypot(h, k)``; a pair whose upper end is below another obstacle's lower end at the same
+    sample is never the maximum there.  Returns the obstacle and sample indices ``(oi, ti)``
+    sorted by sample (every sample keeps at least one pair) and the first pair of each
+    sample."""
+    r = np.hypot(pos[:, 0] - nominal[:, 0], pos[:, 1] - nominal[:, 1])  # (O, T)
+    lower = (a_min[:, None] - rho[:, None] - r).max(axis=0)  # (T,)
+    keep = (a_max[:, None] + rho[:, None] - r) >= lower - slack
+    ti, oi = np.nonzero(keep.T)
+    return oi, ti, np.searchsorted(ti, np.arange(pos.shape[0]))
+
+
+def _bounds(px, py, a, b, th, xc, yc, steps=_NEWTON_STEPS):
+    """Cheap two-sided bounds ``lb <= d <= ub`` on the exact signed distance ``d``
+    (:func:`~ellipse_planner.geometry.ellipse_signed_distance`, positive inside).
+
+    A point ``q`` on the ellipse near the closest one is found by one Newton step on the
+    ellipse's parameter from the radial projection of the point.  Outside the ellipse, the
+    distance lies between the distance to ``q`` and the distance to the tangent at ``q``
+    (the ellipse is convex); inside, it lies between ``(1 - s) min(a, b)`` (``s`` the point's
+    level, ``(u/a)^2 + (v/b)^2 = s^2``; the level is ``1 / min(a, b)``-Lipschitz) and the
+    distance to ``q``.  Both hold for any ``q`` on the ellipse, so a poor Newton step only
+    widens the bounds (NaN where they fail, at the centre: then ``lb = -inf, ub = inf``).
+    Arguments as for the exact signed distance, 1-d; done in blocks that stay in cache."""
+    lb, ub = np.empty(px.size), np.empty(px.size)
+    for k in range(0, px.size, _BOUND_BATCH):
+        sl = slice(k, k + _BOUND_BATCH)
+        lb[sl], ub[sl] = _block_bounds(px[sl], py[sl], a[sl], b[sl], th[sl], xc[sl], yc[sl],
+                                       steps)
+    return lb, ub
+
+
+def _block_bounds(px, py, a, b, th, xc, yc, steps):
+    dx, dy = px - xc, py - yc
+    c, s = np.cos(th), np.sin(th)
+    u, v = np.abs(c * dx + s * dy), np.abs(c * dy - s * dx)
+    ua, vb = u / a, v / b
+    level = np.hypot(ua, vb)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cp, sp = ua / level, vb / level  # q = (a cp, b sp): the radial projection
+        ab = (a - b) * (a + b)
+        for _ in range(steps):
+            d1 = a * u * sp - b * v * cp - ab * sp * cp  # derivative of |p - q|^2 / 2
+            d2 = a * u * cp + b * v * sp - ab * (cp - sp) * (cp + sp)
+            step = np.where(d2 > 0, -d1 / d2, 0.0)
+            cs, ss = np.cos(step), np.sin(step)
+            cp, sp = cp * cs - sp * ss, sp * cs + cp * ss
+    ex, ey = u - a * cp, v - b * sp
+    dist = np.hypot(ex, ey)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tangent = (ex * b * cp + ey * a * sp) / np.hypot(b * cp, a * sp)
+    outside = level > 1.0
+    lb = np.where(outside, -dist, (1.0 - level) * np.minimum(a, b))
+    ub = np.where(outside, -tangent, dist)
+    bad = ~(np.isfinite(lb) & np.isfinite(ub))
+    lb[bad], ub[bad] = -np.inf, np.inf
+    return lb, ub
+
+
+def _exact(px, py, a, b, th, xc, yc):
+    """:func:`~ellipse_planner.geometry.ellipse_signed_distance` in batches of
+    ``_SD_BATCH`` (its temporaries stay small)."""
+    out = np.empty(px.size)
+    for k in range(0, px.size, _SD_BATCH):
+        sl = slice(k, k + _SD_BATCH)
+        out[sl] = ellipse_signed_distance(px[sl], py[sl], a[sl], b[sl], th[sl], xc[sl],
+                                          yc[sl])
+    return out
+
+
+def _exact_curves(pos, nominal, du, oi, ti, starts, a, b, slack):
+    """The exact obstacle function ``(R, T)`` of a batch at the samples of ``pos`` ``(T, 2)``,
+    from the nominal centres and rotations ``(O, 3, T)`` and the offsets ``du`` ``(3, R, P)``
+    at the pairs ``(oi, ti)`` of :func:`_pairs` (``starts``: each sample's first pair).
+
+    Per run, the centre-distance bounds ``[min(a, b) - r, max(a, b) - r]`` drop the pairs
+    that cannot be the maximum at their sample; the others get the exact signed distance."""
+    R, T = du.shape[1], pos.shape[0]
+    xc = nominal[oi, 0, ti] + du[0]  # (R, P)
+    yc = nominal[oi, 1, ti] + du[1]
+    r = np.hypot(pos[ti, 0] - xc, pos[ti, 1] - yc)
+    lower = np.maximum.reduceat(np.minimum(a[oi], b[oi]) - r, starts, axis=1)  # (R, T)
+    rr, pp = np.nonzero(np.maximum(a[oi], b[oi]) - r >= lower[:, ti] - slack)
+    del r, lower
+    o_, t_ = oi[pp], ti[pp]  # sorted by run, then sample; each (run, sample) has one at least
+    sd = _exact(pos[t_, 0], pos[t_, 1], a[o_], b[o_], nominal[o_, 2, t_] + du[2][rr, pp],
+                xc[rr, pp], yc[rr, pp])
+    group = rr * T + t_
+    return np.maximum.reduceat(sd, np.flatnonzero(np.r_[True, group[1:] != group[:-1]]))\
+        .reshape(R, T)
+
+
+def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack):
+    """The obstacle function ``(R, T)`` of a batch, exact where it can be a run's maximum or
+    is at least ``-CURVE_TOLERANCE``, an upper bound elsewhere (the module docstring).
+
+    ``(oi, ti)`` are the pairs that can reach ``min(L, -CURVE_TOLERANCE)``, ``L`` the largest
+    run-independent lower bound (sorted by sample), ``du`` ``(3, R, P)`` the offsets there,
+    ``rest`` ``(T,)`` the largest run-independent upper bound of the other pairs at each
+    sample.  Per run, three tiers: the centre-distance bounds ``[min(a, b) - r, max(a, b) -
+    r]`` on the pairs; the tight bounds of :func:`_bounds` where the upper one reaches
+    ``min(L_run, -CURVE_TOLERANCE)`` (``L_run`` the run's largest lower bound); the exact
+    signed distance where the tight upper bound still does."""
+    R, T = du.shape[1], pos.shape[0]
+    xc = nominal[oi, 0, ti] + du[0]  # (R, P)
+    yc = nominal[oi, 1, ti] + du[1]
+    val = np.hypot(pos[ti, 0] - xc, pos[ti, 1] - yc)
+    a_min, a_max = np.minimum(a[oi], b[oi]), np.maximum(a[oi], b[oi])
+    best = (a_min - val).max(axis=1, initial=-np.inf)  # (R,) below each run's maximum
+    np.subtract(a_max, val, out=val)  # the centre-distance upper bounds
+    rr, pp = np.nonzero(val >= np.minimum(best, -CURVE_TOLERANCE)[:, None] - slack)
+    o_, t_ = oi[pp], ti[pp]
+    args = (pos[t_, 0], pos[t_, 1], a[o_], b[o_], nominal[o_, 2, t_] + du[2][rr, pp],
+            xc[rr, pp], yc[rr, pp])
+    del xc, yc
+    # The radial projection's bounds, then Newton's, then the exact distance, each on what
+    # the one before leaves.
+    lb, ub = _bounds(*args, steps=0)
+    np.maximum.at(best, rr, lb)
+    keep = np.flatnonzero(ub >= np.minimum(best, -CURVE_TOLERANCE)[rr] - slack)
+    args = tuple(x[keep] for x in args)
+    lb, ub2 = _bounds(*args)
+    np.maximum.at(best, rr[keep], lb)
+    need = ub2 >= np.minimum(best, -CURVE_TOLERANCE)[rr[keep]] - slack
+    ub2[need] = _exact(*(x[need] for x in args))
+    ub[keep] = ub2
+    val[rr, pp] = ub
+    f = np.broadcast_to(rest, (R, T)).copy()
+    if ti.size:
+        first = np.flatnonzero(np.r_[True, ti[1:] != ti[:-1]])
+        cols = ti[first]
+        f[:, cols] = np.maximum(f[:, cols], np.maximum.reduceat(val, first, axis=1))
     return f
 
 
@@ -237,11 +377,32 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     # Batches of n_runs runs x all obstacles x t_step samples, within CHUNK_ELEMENTS.
     n_runs = int(min(_RUN_CHUNK, max(1, CHUNK_ELEMENTS // (n_obs * T))))
     t_step = T if n_obs * T <= CHUNK_ELEMENTS else max(1, CHUNK_ELEMENTS // n_obs)
-    # Computed once when it fits in a batch, else again for each slice of samples.
-    nominal = np.array([o.nominal(t) for o in obs]) if t_step == T else None  # (O, 3, T)
-    bounds = np.array([[o.h, o.k, o.theta_bound] for o in obs]).T[:, None, :, None]  # (3,1,O,1)
-    a = np.array([o.a for o in obs])[None, :, None]
-    b = np.array([o.b for o in obs])[None, :, None]
+    bounds = np.array([[o.h, o.k, o.theta_bound] for o in obs]).T  # (3, O)
+    a = np.array([o.a for o in obs])
+    b = np.array([o.b for o in obs])
+    a_min, a_max, rho = np.minimum(a, b), np.maximum(a, b), np.hypot(bounds[0], bounds[1])
+    # A batch of one run (and every run sliced in time) is evaluated exactly throughout.
+    exact = n_runs == 1
+
+    def broad_phase(sl):
+        """Nominal centres and rotations (O, 3, T), the round-off allowance, the pairs that
+        can be the maximum at their sample, and the run-independent bounds (O, T)."""
+        nom = np.array([o.nominal(t[sl]) for o in obs])
+        scale = np.abs(pos[sl]).max() + np.abs(nom[:, :2]).max() + a_max.max() + rho.max()
+        slack = _ROUNDOFF * scale
+        return nom, slack, _pairs(pos[sl], nom, a_min, a_max, rho, slack)
+
+    if exact:
+        whole = broad_phase(slice(0, T)) if t_step == T else None
+    else:  # t_step == T
+        nom, slack, pairs = broad_phase(slice(0, T))
+        r_nom = np.hypot(pos[:, 0] - nom[:, 0], pos[:, 1] - nom[:, 1])  # (O, T)
+        upper = (a_max + rho)[:, None] - r_nom
+        low = ((a_min - rho)[:, None] - r_nom).max()  # below every run's maximum
+        near = upper >= min(low, -CURVE_TOLERANCE) - slack
+        rest = np.where(near, -np.inf, upper).max(axis=0)  # (T,)
+        near_t, near_o = np.nonzero(near.T)
+        del r_nom, upper, near
     maxima = np.empty(runs)
     t_max = np.empty(runs)
     env_max = np.full(T, -np.inf)
@@ -254,20 +415,35 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         f = np.empty((R, T))
         for lo in range(0, T, t_step):
             sl = slice(lo, lo + t_step)
-            nom = nominal if nominal is not None else np.array([o.nominal(t[sl]) for o in obs])
-            du = _perturbations(rng, perturbation, drawn, (R, n_obs), t[sl], bounds)
-            f[:, sl] = _obstacle_function(pos[sl], nom, du, a, b)
+            if exact:
+                nom, slack, (oi, ti, starts) = (whole if whole is not None
+                                                else broad_phase(sl))
+            u = (rng.uniform(-1.0, 1.0, size=(3, R, n_obs, t_step if lo + t_step <= T
+                                               else T - lo))
+                 if perturbation == "iid" else None)
+            if exact:
+                du = _offsets(perturbation, drawn, u, t[sl], bounds, oi, ti)
+                f[:, sl] = _exact_curves(pos[sl], nom, du, oi, ti, starts, a, b, slack)
+            else:
+                du = _offsets(perturbation, drawn, u, t, bounds, near_o, near_t)
+                f[:] = _bounded_curves(pos, nom, du, near_o, near_t, rest, a, b, slack)
             del du
         i = f.argmax(axis=1)
         maxima[start:start + R] = f[np.arange(R), i]
         t_max[start:start + R] = t[i]
+        j = int(np.argmax(maxima[start:start + R]))
+        if maxima[start + j] > worst_val:
+            if not exact:  # the worst run's curve is exact
+                oi, ti, starts = pairs
+                du = _offsets(perturbation, *_run(perturbation, drawn, u, j), t, bounds, oi,
+                              ti)
+                f[j] = _exact_curves(pos, nom, du, oi, ti, starts, a, b, slack)[0]
+            worst_val, worst_run, worst_curve = maxima[start + j], start + j, f[j].copy()
+        del u
         np.maximum(env_max, f.max(axis=0), out=env_max)
         np.minimum(env_min, f.min(axis=0), out=env_min)
         if curves is not None:
             curves[start:start + R] = f
-        j = int(np.argmax(maxima[start:start + R]))
-        if maxima[start + j] > worst_val:
-            worst_val, worst_run, worst_curve = maxima[start + j], start + j, f[j].copy()
         if progress is not None:
             progress(start + R, runs)
     return RobustnessResult(
