@@ -149,12 +149,20 @@ def _offsets(model, drawn, u, t, bounds, oi, ti):
         return drawn[:, :, oi, 0] * scale
     if model == "iid":
         return u[:, :, oi, ti] * scale
-    # smooth: a convex combination of three sinusoids, |u| <= 1
-    w, omega, phase = (d[:, :, oi] for d in drawn)  # (3, R, P, 3)
-    arg = omega * t[ti][:, None]
-    arg += phase
-    sin = np.sin(arg, out=arg)
-    out = w[..., 0] * sin[..., 0] + w[..., 1] * sin[..., 1] + w[..., 2] * sin[..., 2]
+    # smooth: a convex combination of three sinusoids, |u| <= 1, a few runs at a time so
+    # that the temporaries stay in cache
+    out = np.empty((3, drawn[0].shape[1], oi.size))
+    tt = t[ti][:, None]
+    step = max(1, _BOUND_BATCH // (9 * max(1, oi.size)))
+    for lo in range(0, out.shape[1], step):
+        w, omega, phase = (d[:, lo:lo + step, oi] for d in drawn)  # (3, r, P, 3)
+        arg = omega * tt
+        arg += phase
+        sin = np.sin(arg, out=arg)
+        block = out[:, lo:lo + step]
+        np.multiply(w[..., 0], sin[..., 0], out=block)
+        block += w[..., 1] * sin[..., 1]
+        block += w[..., 2] * sin[..., 2]
     out *= scale
     return out
 
