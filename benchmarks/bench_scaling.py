@@ -20,11 +20,12 @@ What is timed, for each size, in one process:
 - ``certify``: ``certify(sc, x)`` of the straight path on [0, 10] s, median of a few calls
   (it is checked to be certified);
 - ``robustness``: ``robustness(sc, x, runs=500, rng=0, keep_curves=False)``, one call.
-  Its memory grows with runs x obstacles x samples (about 5 GB at 10^5 run-obstacles on the
-  1001-sample grid, today), so runs are capped at ``ROBUSTNESS_BUDGET / n``: at 1000 obstacles it
-  runs 100 runs and the JSON says so (``runs_measured``, ``capped``); ``seconds_500`` is then
-  the measured time scaled to 500 runs (the study is vectorized over runs in chunks of 500,
-  so its time is linear in runs).  Peak memory is measured with ``tracemalloc``.
+  Its memory is bounded (batches of at most ``CHUNK_ELEMENTS`` run-obstacle-sample
+  triples, :mod:`ellipse_planner.robustness`), so every size runs all 500 runs; the cap
+  ``ROBUSTNESS_BUDGET / n`` on runs (largest runs x obstacles in one call) is kept for
+  machines with little memory: a capped size says so in the JSON (``runs_measured``,
+  ``capped``) and ``seconds_500`` is then the measured time scaled to 500 runs.
+  Peak memory is measured with ``tracemalloc``.
 
 The machine's load (``os.getloadavg``) is recorded before and after.  Writes
 ``benchmarks/results_scaling.json`` and ``figures/fig_scaling.png``
@@ -60,7 +61,7 @@ FIGURE = HERE.parent / "figures" / "fig_scaling.png"
 SIZES = (5, 20, 50, 200, 1000)
 P = 40  # paths per objective call
 RUNS = 500  # Monte-Carlo runs, as in the paper
-ROBUSTNESS_BUDGET = 100_000  # largest runs x obstacles measured in one call (memory)
+ROBUSTNESS_BUDGET = 500_000  # largest runs x obstacles measured in one call (500 x 1000)
 CLEARANCE = 0.01  # [length] least distance from the straight path to an obstacle's box radius
 STRAIGHT = np.array([2 / 7, 4 / 7, 6 / 7, 2 / 7, 4 / 7, 6 / 7])  # the diagonal, at 7 s
 
@@ -188,9 +189,9 @@ def main(argv=None):
         "scenario": {"gallery": "crowd", "seed": 0, "h": 0.005, "k": 0.005,
                      "theta_bound_deg": 10.0, "path_x": STRAIGHT.tolist(),
                      "clearance": CLEARANCE},
-        "robustness_cap": f"runs = min(500, {ROBUSTNESS_BUDGET} // obstacles), to bound the "
-                          f"memory (it grows with runs x obstacles x samples); a capped "
-                          f"size reports seconds_500 scaled from runs_measured",
+        "robustness_cap": f"runs = min(500, {ROBUSTNESS_BUDGET} // obstacles) (the study's "
+                          f"memory is bounded by its batches); a capped size reports "
+                          f"seconds_500 scaled from runs_measured",
         "rows": rows,
         "machine": {"python": platform.python_version(), "numpy": np.__version__,
                     "cpu_count": os.cpu_count(), "load_before": load_before,
