@@ -28,10 +28,41 @@ stay within ``MAX_CURVES`` values (``keep_curves``).  A seed gives the same draw
 same scenario, grid and run count; the batch size depends on obstacles x samples, so beyond
 the first batch draws are not comparable across scenarios of different sizes.
 
-Only the obstacles that can be the maximum at a sample are evaluated exactly: the signed
-distance to an ellipse lies in ``[min(a, b) - r, max(a, b) - r]`` with ``r`` the distance to
-its centre, so an obstacle whose upper bound is below another's lower bound cannot be the
-maximum.
+Most (run, obstacle, sample) triples are far from touching, so the exact signed distance
+(Eberly's iteration, about 1 us a point) is computed only where it can matter, and cheap
+rigorous bounds settle the rest, in tiers:
+
+1. *Broad phase, once per study* (no runs involved): with ``r`` the robot's distance to an
+   obstacle's nominal centre and ``rho = hypot(h, k)``, every admissible ellipse's signed
+   distance lies in ``[min(a, b) - r - rho, max(a, b) - r + rho]``.  The largest lower end
+   ``L`` over all obstacles and samples is below every run's maximum, so only the
+   (obstacle, sample) pairs whose upper end reaches ``min(L, -CURVE_TOLERANCE)`` are
+   looked at per run (on the paper's study, 718 of 5005).
+2. *Per run, on those pairs*: the run's own offsets give ``[min(a, b) - r, max(a, b) - r]``
+   with ``r`` the distance to the actual centre; the largest lower end ``L_run`` is below the
+   run's maximum, and only the triples whose upper end reaches ``min(L_run,
+   -CURVE_TOLERANCE)`` go on.
+3. The distances to the radial projection of the robot onto the ellipse and to its tangent
+   there (the ellipse is convex), then the same after four Newton steps on the ellipse's
+   parameter (tight to round-off outside the ellipse), each raising ``L_run`` and passing on
+   only the triples still reaching ``min(L_run, -CURVE_TOLERANCE)``.
+4. The exact signed distance for those: on the paper's study, one triple per run.
+
+Each threshold carries a round-off allowance, so the triple where a run attains its maximum
+always reaches the exact step: ``maxima``, ``t_max``, ``collided_runs`` and ``worst_run`` are
+those of the exact signed distance on every triple, bit for bit (the same draws, the same
+floating-point operations on the same numbers).  What the curves hold:
+
+- a curve value at or above ``-CURVE_TOLERANCE`` is exact, and so is each run's maximum;
+- a value below it may be an upper bound on the obstacle function from the last tier its
+  triples reached (the broad phase's at samples far from every obstacle): it proves a
+  clearance of more than :data:`CURVE_TOLERANCE` and is below the run's maximum, so
+  ``curves.max(axis=1) == maxima``, and the envelopes are the curves' maximum and minimum
+  over runs;
+- ``worst_curve`` is exact everywhere (that one run is evaluated again, exactly), and so is
+  its row of ``curves``;
+- when a batch holds one run (more than ``CHUNK_ELEMENTS / 2`` triples a run, e.g. more
+  than 1300 obstacles on the paper's grid), every value is exact.
 """
 
 from __future__ import annotations
@@ -45,21 +76,25 @@ from .checks import check_count, check_rng, check_scenario
 from .geometry import ellipse_signed_distance, in_uncertain_set
 from .paths import resolve_path, time_grid
 
-__all__ = ["CHUNK_ELEMENTS", "CURVE_TOLERANCE", "MAX_CURVES", "MAX_RUNS", "PERTURBATIONS", "RobustnessResult",
-           "nominal_scenario", "robustness", "samples_in_uncertain_set", "scaled_scenario"]
+__all__ = ["CHUNK_ELEMENTS", "CURVE_TOLERANCE", "MAX_CURVES", "MAX_RUNS", "PERTURBATIONS",
+           "RobustnessResult", "nominal_scenario", "robustness", "samples_in_uncertain_set",
+           "scaled_scenario"]
 
 PERTURBATIONS = ("constant", "iid", "smooth", "corners")
 MAX_RUNS = 10**7  # maxima and their times: 160 MB
 MAX_CURVES = 20_000_000  # run x sample values that keep_curves may keep: 160 MB
-# (run, obstacle, sample) triples per batch, about 100 bytes each at the peak (the "smooth"
-# model's three sinusoids); the paper's 500 x 5 x 1001 fit in one, as they always have.
+# (run, obstacle, sample) triples per batch, at most about 100 bytes each at the peak (the
+# "iid" model's draws, 24 bytes, and the pairs near the path); the paper's 500 x 5 x 1001 fit
+# in one, as they always have (the batches decide the draws' shapes).
 CHUNK_ELEMENTS = 2_600_000
 _RUN_CHUNK = 500  # most runs per batch
 _SD_BATCH = 2**18  # exact signed distances per call: their temporaries stay small
-CURVE_TOLERANCE = 1e-3  # [length] curve values at or above -CURVE_TOLERANCE are exact
+# [length] curve values at or above -CURVE_TOLERANCE are exact, those below may be upper
+# bounds (module docstring); np.inf makes every value exact (and the study about 10x slower).
+CURVE_TOLERANCE = 1e-3
 _NEWTON_STEPS = 4  # from the radial projection: then the bounds are at round-off
-_BOUND_BATCH = 2**14
-_ROUNDOFF = 1e-12  # round-off allowance of the bounds, relative to the coordinates' size
+_BOUND_BATCH = 2**14  # triples per block of the bounds: their temporaries stay in cache
+_ROUNDOFF = 1e-12  # round-off allowance of the thresholds, relative to the coordinates' size
 
 
 class RobustnessResult(NamedTuple):
@@ -78,11 +113,13 @@ class RobustnessResult(NamedTuple):
     worst_run : int
         Index of the run with the largest maximum.
     worst_curve : ndarray (T,)
-        Its obstacle function.
+        Its obstacle function, exact.
     envelope_max, envelope_min : ndarray (T,)
-        Largest and smallest value over all runs at each sample.
+        Largest and smallest value of ``curves`` over all runs at each sample.
     curves : ndarray (runs, T) or None
-        Every run's obstacle function, if kept.
+        Every run's obstacle function, if kept: exact at and above ``-CURVE_TOLERANCE``
+        and at each run's maximum, an upper bound below ``-CURVE_TOLERANCE`` elsewhere
+        (module docstring).
     perturbation : str
     """
 
@@ -123,7 +160,7 @@ def scaled_scenario(scenario, factor):
 def _draw(rng, model, n_runs, n_obs):
     """A batch's per-run draws: the offsets in units of the bounds ``(3, R, O, 1)``
     ("constant", "corners"), the sinusoids' weights, frequencies and phases ("smooth"), or
-    None ("iid" draws at every sample, :func:`_perturbations`)."""
+    None ("iid" draws its ``(3, R, O, T)`` uniform offsets sample slice by sample slice)."""
     if model == "constant":
         return rng.uniform(-1.0, 1.0, size=(3, n_runs, n_obs, 1))
     if model == "corners":
@@ -193,12 +230,26 @@ def _pairs(pos, nominal, a_min, a_max, rho, slack):
     return oi, ti, np.searchsorted(ti, np.arange(pos.shape[0]))
 
 
+def _near_pairs(pos, nominal, a_min, a_max, rho, slack):
+    """The broad phase of the whole study: the (obstacle, sample) pairs ``(oi, ti)`` (sorted
+    by sample) whose run-independent upper bound reaches ``min(L, -CURVE_TOLERANCE)``, ``L``
+    the largest run-independent lower bound (below every run's maximum), and at each sample
+    the largest upper bound of the other pairs ``(T,)`` (``-inf`` if none)."""
+    r = np.hypot(pos[:, 0] - nominal[:, 0], pos[:, 1] - nominal[:, 1])  # (O, T)
+    upper = (a_max + rho)[:, None] - r
+    low = ((a_min - rho)[:, None] - r).max()
+    near = upper >= min(low, -CURVE_TOLERANCE) - slack
+    ti, oi = np.nonzero(near.T)
+    return oi, ti, np.where(near, -np.inf, upper).max(axis=0)
+
+
 def _bounds(px, py, a, b, th, xc, yc, steps=_NEWTON_STEPS):
     """Cheap two-sided bounds ``lb <= d <= ub`` on the exact signed distance ``d``
     (:func:`~ellipse_planner.geometry.ellipse_signed_distance`, positive inside).
 
-    A point ``q`` on the ellipse near the closest one is found by one Newton step on the
-    ellipse's parameter from the radial projection of the point.  Outside the ellipse, the
+    A point ``q`` on the ellipse near the closest one is found by ``steps`` Newton steps on
+    the ellipse's parameter from the radial projection of the point (``steps=0``: the
+    radial projection itself).  Outside the ellipse, the
     distance lies between the distance to ``q`` and the distance to the tangent at ``q``
     (the ellipse is convex); inside, it lies between ``(1 - s) min(a, b)`` (``s`` the point's
     level, ``(u/a)^2 + (v/b)^2 = s^2``; the level is ``1 / min(a, b)``-Lipschitz) and the
@@ -347,6 +398,10 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     Returns
     -------
     RobustnessResult
+        ``maxima``, ``t_max``, ``collided_runs``, ``worst_run`` and ``worst_curve`` are those
+        of the exact signed distance on every (run, obstacle, sample) triple; the other curves
+        and the envelopes may hold upper bounds where they prove a clearance of more than
+        :data:`CURVE_TOLERANCE` (see the module docstring for the tiers of bounds).
     """
     scenario = check_scenario(scenario)
     runs = check_count("runs", runs, 1)
@@ -393,8 +448,8 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     exact = n_runs == 1
 
     def broad_phase(sl):
-        """Nominal centres and rotations (O, 3, T), the round-off allowance, the pairs that
-        can be the maximum at their sample, and the run-independent bounds (O, T)."""
+        """Nominal centres and rotations (O, 3, T), the round-off allowance and the pairs
+        that can be the maximum at their sample (:func:`_pairs`)."""
         nom = np.array([o.nominal(t[sl]) for o in obs])
         scale = np.abs(pos[sl]).max() + np.abs(nom[:, :2]).max() + a_max.max() + rho.max()
         slack = _ROUNDOFF * scale
@@ -404,13 +459,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         whole = broad_phase(slice(0, T)) if t_step == T else None
     else:  # t_step == T
         nom, slack, pairs = broad_phase(slice(0, T))
-        r_nom = np.hypot(pos[:, 0] - nom[:, 0], pos[:, 1] - nom[:, 1])  # (O, T)
-        upper = (a_max + rho)[:, None] - r_nom
-        low = ((a_min - rho)[:, None] - r_nom).max()  # below every run's maximum
-        near = upper >= min(low, -CURVE_TOLERANCE) - slack
-        rest = np.where(near, -np.inf, upper).max(axis=0)  # (T,)
-        near_t, near_o = np.nonzero(near.T)
-        del r_nom, upper, near
+        near_o, near_t, rest = _near_pairs(pos, nom, a_min, a_max, rho, slack)
     maxima = np.empty(runs)
     t_max = np.empty(runs)
     env_max = np.full(T, -np.inf)
@@ -426,9 +475,8 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
             if exact:
                 nom, slack, (oi, ti, starts) = (whole if whole is not None
                                                 else broad_phase(sl))
-            u = (rng.uniform(-1.0, 1.0, size=(3, R, n_obs, t_step if lo + t_step <= T
-                                               else T - lo))
-                 if perturbation == "iid" else None)
+            u = (rng.uniform(-1.0, 1.0, size=(3, R, n_obs, t[sl].size))
+                 if perturbation == "iid" else None)  # the draws as they always were
             if exact:
                 du = _offsets(perturbation, drawn, u, t[sl], bounds, oi, ti)
                 f[:, sl] = _exact_curves(pos[sl], nom, du, oi, ti, starts, a, b, slack)
