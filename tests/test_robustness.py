@@ -1,9 +1,12 @@
 """True-ellipse signed distance and the Monte-Carlo robustness study (paper Fig. 3)."""
 
+import importlib
+
 import numpy as np
 import pytest
 
 from ellipse_planner import ellipse_points, in_uncertain_set, paper_scenario, plan
+from ellipse_planner.gallery import gallery_scenario
 from ellipse_planner.geometry import ellipse_signed_distance
 from ellipse_planner.robustness import (
     CURVE_TOLERANCE,
@@ -153,3 +156,106 @@ def test_samples_in_uncertain_set_matches_a_pointwise_check(planned):
 def _every_nth(sc, x, step):
     """samples_in_uncertain_set restricted to every step-th sample, via a coarser grid."""
     return samples_in_uncertain_set(sc, x, dt=0.01 * step)
+
+
+# --- the fast path against a straightforward exact reference (issue 13, item 1) ------------
+
+X_THROUGH_E2 = np.array([0.3, 0.55, 0.85, 0.3, 0.45, 0.85])  # runs through E2 at t ~ 0.9 s
+
+
+def _reference(sc, x, runs, model, seed, dt, batch=None):
+    """The study as it was first written: the same draws (batches of ``batch`` runs, default
+    all at once), every (run, obstacle, sample) triple's exact signed distance, the maximum
+    over the obstacles."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, sc.horizon, int(round(sc.horizon / dt)) + 1)
+    pos = nominal_path_points(sc, x, t)
+    obs = sc.obstacles
+    bounds = np.array([[o.h, o.k, o.theta_bound] for o in obs]).T[:, None, :, None]
+    du = []
+    for start in range(0, runs, batch or runs):
+        shape = (3, min(batch or runs, runs - start), len(obs))
+        if model == "constant":
+            u = rng.uniform(-1.0, 1.0, size=(*shape, 1))
+        elif model == "corners":
+            u = rng.choice([-1.0, 1.0], size=(*shape, 1))
+        elif model == "iid":
+            u = rng.uniform(-1.0, 1.0, size=(*shape, t.size))
+        else:
+            w = rng.dirichlet(np.ones(3), size=shape)
+            omega = rng.uniform(0.2, 3.0, size=(*shape, 3))
+            phase = rng.uniform(0.0, 2 * np.pi, size=(*shape, 3))
+            u = np.einsum("crok,crokt->crot", w,
+                          np.sin(omega[..., None] * t + phase[..., None]))
+        du.append(np.broadcast_to(u * bounds, (*shape, t.size)))
+    du = np.concatenate(du, axis=1)
+    nominal = np.array([o.nominal(t) for o in obs])  # (O, 3, T)
+    centre = nominal[None] + np.moveaxis(du, 0, 2)  # (R, O, 3, T)
+    a = np.array([o.a for o in obs])[None, :, None]
+    b = np.array([o.b for o in obs])[None, :, None]
+    sd = ellipse_signed_distance(pos[:, 0], pos[:, 1], a, b, centre[:, :, 2], centre[:, :, 0],
+                                 centre[:, :, 1])  # (R, O, T)
+    return t, sd.max(axis=1)
+
+
+def _assert_matches_reference(res, t, ref, tol=CURVE_TOLERANCE):
+    np.testing.assert_array_equal(res.t, t)
+    np.testing.assert_array_equal(res.maxima, ref.max(axis=1))
+    np.testing.assert_array_equal(res.t_max, t[ref.argmax(axis=1)])
+    assert res.collided_runs == int((ref.max(axis=1) > 0).sum())
+    assert res.worst_run == int(np.argmax(ref.max(axis=1)))
+    np.testing.assert_array_equal(res.worst_curve, ref[res.worst_run])
+    c = res.curves
+    exact = c == ref
+    # Exact at and above -CURVE_TOLERANCE; elsewhere an upper bound below it, and below the
+    # run's maximum.
+    assert np.all(exact | ((c < -tol) & (c < res.maxima[:, None]) & (c >= ref - 1e-12)))
+    np.testing.assert_array_equal(c.max(axis=1), res.maxima)
+    np.testing.assert_array_equal(c.max(axis=0), res.envelope_max)
+    np.testing.assert_array_equal(c.min(axis=0), res.envelope_min)
+    return exact
+
+
+FAST_CASES = {  # scenario, path, seed: the paper's robust path, a colliding one, the gallery's
+    "paper-robust": (paper_scenario, "robust", 0),
+    "paper-through-E2": (paper_scenario, X_THROUGH_E2, 1),
+    "crowd": (lambda: gallery_scenario("crowd", n_obstacles=12, rng=3), X_THROUGH_E2, 2),
+    "crossing": (lambda: gallery_scenario("crossing", rng=3), "robust", 3),
+    "narrow-gap": (lambda: gallery_scenario("narrow-gap", rng=1), X_THROUGH_E2, 4),
+}
+
+
+@pytest.mark.parametrize("model", PERTURBATIONS)
+@pytest.mark.parametrize("case", sorted(FAST_CASES))
+def test_the_fast_study_is_the_exact_one(planned, case, model):
+    make, x, seed = FAST_CASES[case]
+    sc = make()
+    x = planned[1].x if isinstance(x, str) else x
+    res = robustness(sc, x, runs=40, perturbation=model, rng=seed, dt=0.02)
+    t, ref = _reference(sc, x, 40, model, seed, 0.02)
+    exact = _assert_matches_reference(res, t, ref)
+    assert not exact.all()  # the bounds are used (else this test would not test them)
+
+
+def test_the_reference_cases_cover_collisions_and_clearance(planned):
+    collided = {}
+    for case, (make, x, seed) in FAST_CASES.items():
+        x = planned[1].x if isinstance(x, str) else x
+        collided[case] = robustness(make(), x, runs=40, perturbation="corners", rng=seed,
+                                    dt=0.02, keep_curves=False).collided_runs
+    assert collided["paper-robust"] == 0 and collided["paper-through-E2"] == 40
+    assert 0 < collided["crossing"] < 40 or 0 < collided["crowd"] < 40, collided
+
+
+def test_one_run_a_batch_and_an_infinite_tolerance_are_exact_everywhere(monkeypatch, planned):
+    sc, robust, _ = planned
+    rb = importlib.import_module("ellipse_planner.robustness")
+    t, ref = _reference(sc, X_THROUGH_E2, 6, "smooth", 5, 0.02, batch=1)
+    monkeypatch.setattr(rb, "CHUNK_ELEMENTS", 5 * t.size)  # one run a batch
+    one = robustness(sc, X_THROUGH_E2, runs=6, perturbation="smooth", rng=5, dt=0.02)
+    assert _assert_matches_reference(one, t, ref).all()
+    monkeypatch.undo()
+    monkeypatch.setattr(rb, "CURVE_TOLERANCE", np.inf)
+    t, ref = _reference(sc, robust.x, 30, "iid", 6, 0.02)
+    res = robustness(sc, robust.x, runs=30, perturbation="iid", rng=6, dt=0.02)
+    assert _assert_matches_reference(res, t, ref, tol=np.inf).all()
