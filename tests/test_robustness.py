@@ -259,3 +259,20 @@ def test_one_run_a_batch_and_an_infinite_tolerance_are_exact_everywhere(monkeypa
     t, ref = _reference(sc, robust.x, 30, "iid", 6, 0.02)
     res = robustness(sc, robust.x, runs=30, perturbation="iid", rng=6, dt=0.02)
     assert _assert_matches_reference(res, t, ref, tol=np.inf).all()
+
+
+def test_curve_tolerance_keyword_gives_exact_curves_and_refuses_bad_values(planned):
+    sc, robust, _ = planned
+    t, ref = _reference(sc, X_THROUGH_E2, 20, "constant", 3, 0.02)
+    res = robustness(sc, X_THROUGH_E2, runs=20, perturbation="constant", rng=3, dt=0.02,
+                     curve_tolerance=np.inf)
+    assert _assert_matches_reference(res, t, ref, tol=np.inf).all()
+    np.testing.assert_array_equal(res.curves, ref)  # every value exact
+    loose = robustness(sc, X_THROUGH_E2, runs=20, perturbation="constant", rng=3, dt=0.02,
+                       curve_tolerance=0.5)
+    np.testing.assert_array_equal(loose.maxima, res.maxima)
+    assert _assert_matches_reference(loose, t, ref, tol=0.5).all()
+    for bad, err in ((-1e-3, ValueError), (np.nan, ValueError), ("1", TypeError),
+                     (True, TypeError)):
+        with pytest.raises(err, match="curve_tolerance"):
+            robustness(sc, robust.x, runs=2, curve_tolerance=bad)

@@ -230,15 +230,16 @@ def _pairs(pos, nominal, a_min, a_max, rho, slack):
     return oi, ti, np.searchsorted(ti, np.arange(pos.shape[0]))
 
 
-def _near_pairs(pos, nominal, a_min, a_max, rho, slack):
+def _near_pairs(pos, nominal, a_min, a_max, rho, slack, tol):
     """The broad phase of the whole study: the (obstacle, sample) pairs ``(oi, ti)`` (sorted
     by sample) whose run-independent upper bound reaches ``min(L, -CURVE_TOLERANCE)``, ``L``
     the largest run-independent lower bound (below every run's maximum), and at each sample
-    the largest upper bound of the other pairs ``(T,)`` (``-inf`` if none)."""
+    the largest upper bound of the other pairs ``(T,)`` (``-inf`` if none).  ``tol`` is the
+    curves' tolerance (``CURVE_TOLERANCE`` unless the caller asks otherwise)."""
     r = np.hypot(pos[:, 0] - nominal[:, 0], pos[:, 1] - nominal[:, 1])  # (O, T)
     upper = (a_max + rho)[:, None] - r
     low = ((a_min - rho)[:, None] - r).max()
-    near = upper >= min(low, -CURVE_TOLERANCE) - slack
+    near = upper >= min(low, -tol) - slack
     ti, oi = np.nonzero(near.T)
     return oi, ti, np.where(near, -np.inf, upper).max(axis=0)
 
@@ -324,7 +325,7 @@ def _exact_curves(pos, nominal, du, oi, ti, starts, a, b, slack):
         .reshape(R, T)
 
 
-def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack):
+def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack, tol):
     """The obstacle function ``(R, T)`` of a batch, exact where it can be a run's maximum or
     is at least ``-CURVE_TOLERANCE``, an upper bound elsewhere (the module docstring).
 
@@ -342,7 +343,7 @@ def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack):
     a_min, a_max = np.minimum(a[oi], b[oi]), np.maximum(a[oi], b[oi])
     best = (a_min - val).max(axis=1, initial=-np.inf)  # (R,) below each run's maximum
     np.subtract(a_max, val, out=val)  # the centre-distance upper bounds
-    rr, pp = np.nonzero(val >= np.minimum(best, -CURVE_TOLERANCE)[:, None] - slack)
+    rr, pp = np.nonzero(val >= np.minimum(best, -tol)[:, None] - slack)
     o_, t_ = oi[pp], ti[pp]
     args = (pos[t_, 0], pos[t_, 1], a[o_], b[o_], nominal[o_, 2, t_] + du[2][rr, pp],
             xc[rr, pp], yc[rr, pp])
@@ -351,11 +352,11 @@ def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack):
     # the one before leaves.
     lb, ub = _bounds(*args, steps=0)
     np.maximum.at(best, rr, lb)
-    keep = np.flatnonzero(ub >= np.minimum(best, -CURVE_TOLERANCE)[rr] - slack)
+    keep = np.flatnonzero(ub >= np.minimum(best, -tol)[rr] - slack)
     args = tuple(x[keep] for x in args)
     lb, ub2 = _bounds(*args)
     np.maximum.at(best, rr[keep], lb)
-    need = ub2 >= np.minimum(best, -CURVE_TOLERANCE)[rr[keep]] - slack
+    need = ub2 >= np.minimum(best, -tol)[rr[keep]] - slack
     ub2[need] = _exact(*(x[need] for x in args))
     ub[keep] = ub2
     val[rr, pp] = ub
@@ -367,8 +368,18 @@ def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack):
     return f
 
 
+def _check_tolerance(value):
+    """``curve_tolerance`` as a float >= 0 (``inf`` allowed: exact curves)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+        raise TypeError(f"curve_tolerance must be a number >= 0 or numpy.inf (got {value!r})")
+    tol = float(value)
+    if not tol >= 0:  # NaN too
+        raise ValueError(f"curve_tolerance must be a number >= 0 or numpy.inf (got {value!r})")
+    return tol
+
+
 def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0.01,
-               path=None, keep_curves=None, progress=None):
+               path=None, keep_curves=None, progress=None, curve_tolerance=None):
     """Monte-Carlo study of a path against admissible perturbations of the true ellipses.
 
     Parameters
@@ -394,6 +405,12 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         grid.
     progress : callable, optional
         Called as ``progress(done, runs)`` after each batch of runs, for long studies.
+    curve_tolerance : float, optional
+        [length] curve values at or above ``-curve_tolerance`` are exact, those below may be
+        upper bounds (default :data:`CURVE_TOLERANCE`, 1 mm).  ``numpy.inf`` makes every
+        value of the curves and envelopes exact, at about ten times the cost: what a figure
+        of all the runs' curves (the paper's Fig. 3) wants.  The maxima, their times,
+        ``collided_runs``, ``worst_run`` and ``worst_curve`` do not depend on it.
 
     Returns
     -------
@@ -401,7 +418,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         ``maxima``, ``t_max``, ``collided_runs``, ``worst_run`` and ``worst_curve`` are those
         of the exact signed distance on every (run, obstacle, sample) triple; the other curves
         and the envelopes may hold upper bounds where they prove a clearance of more than
-        :data:`CURVE_TOLERANCE` (see the module docstring for the tiers of bounds).
+        ``curve_tolerance`` (see the module docstring for the tiers of bounds).
     """
     scenario = check_scenario(scenario)
     runs = check_count("runs", runs, 1)
@@ -414,6 +431,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         raise TypeError(f"keep_curves must be True, False or None (got {keep_curves!r})")
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None (got {progress!r})")
+    tol = _check_tolerance(CURVE_TOLERANCE if curve_tolerance is None else curve_tolerance)
     path = resolve_path(scenario, path)
     x = path.check_x(x)
     if x.shape[0] != 1:
@@ -459,7 +477,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         whole = broad_phase(slice(0, T)) if t_step == T else None
     else:  # t_step == T
         nom, slack, pairs = broad_phase(slice(0, T))
-        near_o, near_t, rest = _near_pairs(pos, nom, a_min, a_max, rho, slack)
+        near_o, near_t, rest = _near_pairs(pos, nom, a_min, a_max, rho, slack, tol)
     maxima = np.empty(runs)
     t_max = np.empty(runs)
     env_max = np.full(T, -np.inf)
@@ -482,7 +500,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
                 f[:, sl] = _exact_curves(pos[sl], nom, du, oi, ti, starts, a, b, slack)
             else:
                 du = _offsets(perturbation, drawn, u, t, bounds, near_o, near_t)
-                f[:] = _bounded_curves(pos, nom, du, near_o, near_t, rest, a, b, slack)
+                f[:] = _bounded_curves(pos, nom, du, near_o, near_t, rest, a, b, slack, tol)
             del du
         i = f.argmax(axis=1)
         maxima[start:start + R] = f[np.arange(R), i]

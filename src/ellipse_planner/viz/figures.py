@@ -247,7 +247,9 @@ def plot_monte_carlo(result, *, ax=None, title=None, max_curves=500, label="runs
     Parameters
     ----------
     result : RobustnessResult
-        From :func:`ellipse_planner.robustness.robustness` (with curves kept).
+        From :func:`ellipse_planner.robustness.robustness` (with curves kept, and with
+        ``curve_tolerance=numpy.inf`` for exact curves: by default the fast study keeps only
+        upper bounds where a curve is more than 1 mm clear).
 
     Returns
     -------
@@ -480,7 +482,9 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
 
     def study():
         if "mc" not in state:
-            state["mc"] = robustness(scenario, planned().x, runs=runs, rng=seed)
+            # Every run's curve is drawn: exact values throughout, not the fast bounds.
+            state["mc"] = robustness(scenario, planned().x, runs=runs, rng=seed,
+                                     curve_tolerance=np.inf)
             nominal = plan(nominal_scenario(scenario), rng=seed, safe_set=safe_set)
             state["nominal"] = robustness(scenario, nominal.x, runs=runs, rng=seed,
                                           keep_curves=False)

@@ -282,7 +282,8 @@ def robustness_panel(scenario=None, **start):
         tb = float(np.deg2rad(theta_bound_deg))
         sc = with_uncertainty(base, h=h, k=k, theta_bound=tb)
         res = plan(sc, rng=seed)
-        study = robustness(sc, res.x, runs=runs, perturbation=perturbation, rng=seed)
+        study = robustness(sc, res.x, runs=runs, perturbation=perturbation, rng=seed,
+                           curve_tolerance=np.inf)  # its curves are drawn: exact ones
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.0),
                                        gridspec_kw={"width_ratios": [1.0, 1.4]})
         state["fig"] = fig
