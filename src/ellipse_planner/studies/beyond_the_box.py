@@ -3,7 +3,10 @@
 :func:`area_over_time` measures how much each safe set (:mod:`ellipse_planner.safe_sets`)
 over-covers the exact uncertain set along the obstacles' trajectories;
 :func:`safe_set_study` plans the same seeds against each safe set and summarises them;
-:func:`tradeoff` repeats that as the uncertainty is scaled.
+:func:`tradeoff` repeats that as the uncertainty is scaled, keeping every seed's fitness and
+path length, and :func:`paired_comparison` says whether one safe set beats another on the same
+seeds by more than the optimiser's noise; :func:`safe_set_benchmark` reads the committed
+benchmark of the safe sets' evaluation cost (``benchmarks/results_safe_sets.json``).
 """
 
 from __future__ import annotations
@@ -15,7 +18,8 @@ from ..robustness import scaled_scenario
 from ..safe_sets import SAFE_SETS, get_safe_set, safe_set_area
 from .ga_tuning import run_seeds
 
-__all__ = ["area_over_time", "safe_set_study", "study_table", "tradeoff"]
+__all__ = ["area_over_time", "paired_comparison", "safe_set_benchmark", "safe_set_study",
+           "study_table", "tradeoff"]
 
 
 def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024):
@@ -71,23 +75,72 @@ def study_table(results):
 
 
 def tradeoff(scenario, factors, seeds, safe_sets=("box", "hull"), *, executor=None,
-             progress=None, **plan_options):
-    """Median certified fitness per safe set as every obstacle's ``(h, k, theta_bound)`` is
-    multiplied by each of ``factors``.  ``progress`` (anything with ``update(n)``) is
-    advanced by one per finished plan: ``len(factors) * len(seeds) * len(safe_sets)``.
+             progress=None, known=None, **plan_options):
+    """Certified fitness and path length per safe set and seed as every obstacle's
+    ``(h, k, theta_bound)`` is multiplied by each of ``factors``.  ``progress`` (anything with
+    ``update(n)``) is advanced by one per finished plan.  ``known`` maps a factor to results
+    already computed for it (:func:`safe_set_study` with the same seeds and options), which
+    are used instead of planning again.
 
     Returns
     -------
     dict
-        ``"factors"`` -> array, and each safe set -> array of median fitness (one per factor).
+        ``"factors"`` -> array; each safe set -> array of median fitness (one per factor,
+        uncertified runs as +inf); ``"fun"`` and ``"path_length"`` -> ``{safe_set: array
+        (factors, seeds)}`` of every run (+inf where not certified).
     """
-    out = {"factors": np.asarray(factors, dtype=float)}
+    known = {} if known is None else dict(known)
+    out = {"factors": np.asarray(factors, dtype=float), "fun": {}, "path_length": {}}
     for s in safe_sets:
         out[s] = np.empty(len(factors))
+        out["fun"][s] = np.empty((len(factors), len(seeds)))
+        out["path_length"][s] = np.empty((len(factors), len(seeds)))
     for i, f in enumerate(factors):
-        rows = study_table(safe_set_study(scaled_scenario(scenario, f), seeds, safe_sets,
-                                          executor=executor, progress=progress,
-                                          **plan_options))
-        for r in rows:
-            out[r["safe_set"]][i] = r["median_fun"]
+        if f in known:
+            results = {s: known[f][s] for s in safe_sets}
+        else:
+            results = safe_set_study(scaled_scenario(scenario, f), seeds, safe_sets,
+                                     executor=executor, progress=progress, **plan_options)
+        for s, runs in results.items():
+            if len(runs) != len(seeds):
+                raise ValueError(f"known[{f!r}][{s!r}] holds {len(runs)} runs, not one per seed "
+                                 f"({len(seeds)})")
+            ok = np.array([bool(r.certified) for r in runs])
+            out["fun"][s][i] = np.where(ok, [float(r.fun) for r in runs], np.inf)
+            out["path_length"][s][i] = np.where(ok, [float(r.path_length) for r in runs], np.inf)
+            out[s][i] = np.median(out["fun"][s][i])
     return out
+
+
+def paired_comparison(first, second):
+    """Does ``second`` beat ``first`` on the same seeds?  Both ``(seeds,)``, lower is better.
+
+    Returns
+    -------
+    dict
+        ``n`` (seeds), ``lower`` (seeds where ``second < first``), ``median_diff`` (median of
+        ``first - second``), ``p`` (two-sided Wilcoxon signed-rank test of the differences,
+        exact for small samples without ties; 1.0 when all differences are zero).
+    """
+    from scipy.stats import wilcoxon
+
+    first, second = (np.asarray(v, dtype=float) for v in (first, second))
+    if first.shape != second.shape or first.ndim != 1:
+        raise ValueError(f"first and second must be 1-d of one length (got {first.shape} and "
+                         f"{second.shape})")
+    diff = first - second
+    p = 1.0 if np.all(diff == 0) else float(wilcoxon(first, second).pvalue)
+    return {"n": int(diff.size), "lower": int((diff > 0).sum()),
+            "median_diff": float(np.median(diff)), "p": p}
+
+
+def safe_set_benchmark(path=None):
+    """The committed safe-set benchmark (``benchmarks/bench_safe_sets.py``'s JSON) as a dict,
+    with ``"exact_over_hull"``: per population, the exact set's median time over the hull's.
+    """
+    from .sampling_planners import find_results, load_results
+
+    data = load_results(find_results("results_safe_sets.json") if path is None else path)
+    data["exact_over_hull"] = {row["population"]: row["exact_median_ms"] / row["hull_median_ms"]
+                               for row in data["rows"]}
+    return data

@@ -22,7 +22,9 @@ medians and asserts that this dict is what its study picks, and checks the choic
 fresh seeds.  Changing the procedure means re-running notebook 03 and updating the dict.
 
 The helpers below are what the notebook calls: :func:`run_seeds`, :func:`summarise`,
-:func:`pick_best` and :func:`padded_history`.  Other optimisers (scipy's
+:func:`pick_best` and :func:`padded_history`, and, for the paths the paper's sampled check
+lets through, :func:`exact_set_distance` and :func:`worst_case_distance` (how close they
+come to the exact uncertain set, not just to the boxes).  Other optimisers (scipy's
 ``differential_evolution``) run through the same :func:`~ellipse_planner.planner.plan`
 with ``minimizer="de"``, so they share its budget rules and its repair step.
 """
@@ -34,7 +36,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..paths import resolve_path, time_grid
 from ..planner import plan
+from ..safe_sets import safe_set_value
 
 __all__ = [
     "FACTORS",
@@ -42,10 +46,13 @@ __all__ = [
     "TIE_TOLERANCE",
     "TUNED_GA_OPTIONS",
     "Summary",
+    "WorstCase",
+    "exact_set_distance",
     "padded_history",
     "pick_best",
     "run_seeds",
     "summarise",
+    "worst_case_distance",
 ]
 
 #: The paper's GA call (§4): population 40, every other option at MATLAB's default.
@@ -163,3 +170,137 @@ def padded_history(results, key="best"):
         row[: c.size] = c
         row[c.size:] = c[-1]
     return out
+
+
+def exact_set_distance(obstacle, px, py, t, *, n_normals=256, n_rotations=257, n_cells=4,
+                       n_fine=33):
+    """Signed distance [length] from points to an obstacle's exact uncertain set, and a bound.
+
+    The exact uncertain set at time ``t`` is the union over ``|theta_U| <= Theta`` of the
+    rotated ellipse swept over the centre rectangle ``[-h, h] x [-k, k]``: a union of convex
+    sets ``C(theta_U)``.  The distance to a convex set is ``max_n (n . q - sigma_C(n))`` over
+    unit normals ``n``, with the support function
+    ``sigma_C(n) = sqrt(a^2 (n . e1)^2 + b^2 (n . e2)^2) + h |n_x| + k |n_y|``, and the distance
+    to the union is the minimum over ``theta_U``.  Both are taken on grids: ``n_normals``
+    normals, ``n_rotations`` rotations, and ``n_fine`` rotations across each of the
+    ``n_cells`` rotation steps where the minimum may be lowest.  Positive outside, negative inside (minus the depth in the
+    deepest ``C(theta_U)``).
+
+    The normal grid can only under-estimate each ``max``; a rotation grid can over-estimate
+    the ``min``, by at most ``max(a, b) * step / 2`` (a rotation by ``d`` moves every point of
+    the ellipse by at most ``max(a, b) |d|``).  ``lower_bound`` takes that into account on
+    every rotation step, coarse or fine, so it is a lower bound on the true signed distance at
+    each point.
+
+    Parameters
+    ----------
+    obstacle : Obstacle
+    px, py, t : array_like
+        Points [length] and times [s], 1-d, of one length.
+
+    Returns
+    -------
+    distance, lower_bound : ndarray
+        Each shaped like ``t``.
+    """
+    px, py, t = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (px, py, t))
+    xc, yc, th = (np.broadcast_to(v, t.shape) for v in obstacle.nominal(t))
+    qx, qy = px - xc, py - yc
+    alpha = np.linspace(0.0, 2.0 * np.pi, int(n_normals), endpoint=False)
+    nx, ny = np.cos(alpha), np.sin(alpha)
+    centre = obstacle.h * np.abs(nx) + obstacle.k * np.abs(ny)      # (K,)
+    a2, b2 = obstacle.a ** 2, obstacle.b ** 2
+    lip = max(obstacle.a, obstacle.b)
+    tb = float(obstacle.theta_bound)
+    n_rot = int(n_rotations) if tb > 0 else 1
+    rot = np.linspace(-tb, tb, n_rot)
+    step = rot[1] - rot[0] if n_rot > 1 else 0.0
+
+    def over(rotations):  # (M, R): max over the normals for each point and rotation
+        d = alpha[None, None, :] - (th[:, None, None] + rotations[:, :, None])
+        sigma = np.sqrt(a2 * np.cos(d) ** 2 + b2 * np.sin(d) ** 2) + centre
+        return (qx[:, None, None] * nx + qy[:, None, None] * ny - sigma).max(axis=2)
+
+    coarse = over(np.broadcast_to(rot, (t.size, n_rot)))
+    if n_rot == 1:
+        return coarse[:, 0], coarse[:, 0]
+    # A function with Lipschitz constant L is at least (v0 + v1 - L * step) / 2 on a step
+    # whose ends have the values v0 and v1.  The coarse steps with the lowest such bound are
+    # resampled finely; the bound is then the fine steps' there and the coarse ones' elsewhere.
+    cells = (coarse[:, 1:] + coarse[:, :-1] - lip * step) / 2
+    worst = np.argsort(cells, axis=1)[:, :min(n_cells, n_rot - 1)]
+    frac = np.linspace(0.0, 1.0, n_fine)
+    distance = coarse.min(axis=1)
+    rows = np.arange(t.size)[:, None]
+    for c in worst.T:
+        fine = over(rot[c][:, None] + step * frac)
+        distance = np.minimum(distance, fine.min(axis=1))
+        cells[rows[:, 0], c] = ((fine[:, 1:] + fine[:, :-1]) / 2).min(axis=1) \
+            - lip * step / (n_fine - 1) / 2
+    lower = cells.min(axis=1)
+    return distance, lower
+
+
+class WorstCase(NamedTuple):
+    """How close a path comes to the exact uncertain sets (:func:`worst_case_distance`)."""
+
+    distance: float      # smallest signed distance to an exact uncertain set [length]
+    lower_bound: float   # a lower bound on the distance at that time [length]
+    t: float             # its time [s]
+    obstacle: str        # and the obstacle's name
+
+
+def worst_case_distance(scenario, x, *, path=None, dt=1e-3, near=0.02, n_refine=2):
+    """The smallest distance from a path to any obstacle's exact uncertain set over time.
+
+    That is the worst case over every admissible obstacle motion: negative if some admissible
+    ellipse contains the robot at some time.  On the ``dt`` grid of ``[0, horizon]`` (the wait
+    at the goal included) only samples within ``near`` of an obstacle's box are evaluated (the
+    box contains the set, and the box's ``-min(a_RB - |u|, b_RB - |v|)`` is at most the
+    distance to it), by :func:`exact_set_distance` on a coarse grid; then the ``n_refine``
+    smallest local minima per obstacle are refined between their neighbouring samples by a
+    bounded Brent search on the default (finer) grid.  Like
+    :meth:`~ellipse_planner.objective.Objective.continuous_maximum` this is a measurement, not
+    a proof.
+
+    Returns
+    -------
+    WorstCase
+        ``distance = inf`` (and the time of nothing) when no sample is within ``near`` of a box.
+    """
+    from scipy.optimize import minimize_scalar
+
+    path = resolve_path(scenario, path)
+    x = path.check_x(x)
+    t = time_grid(scenario.horizon, dt)
+    pos = path.positions(x, t)[0]
+    best = WorstCase(np.inf, np.inf, float("nan"), "")
+    for o in scenario.obstacles:
+        box = safe_set_value(o, pos[:, 0], pos[:, 1], t, "box")
+        idx = np.flatnonzero(-box < near)
+        if idx.size == 0:
+            continue
+        coarse = np.concatenate([
+            exact_set_distance(o, pos[c, 0], pos[c, 1], t[c], n_rotations=17, n_cells=0)[0]
+            for c in np.array_split(idx, max(1, idx.size // 200))])
+        full = np.full(t.size, np.inf)
+        full[idx] = coarse
+        inner = np.r_[False, (full[1:-1] <= full[:-2]) & (full[1:-1] <= full[2:]), False]
+        inner[0], inner[-1] = full[0] <= full[1], full[-1] <= full[-2]
+        minima = np.flatnonzero(inner & np.isfinite(full))
+        minima = minima[np.argsort(full[minima], kind="stable")][:int(n_refine)]
+
+        def dist(tk, o=o):
+            p = path.positions(x, [tk])[0, 0]
+            d, lb = exact_set_distance(o, [p[0]], [p[1]], [tk])
+            return float(d[0]), float(lb[0])
+
+        for i in minima:
+            lo, hi = t[max(i - 1, 0)], t[min(i + 1, t.size - 1)]
+            res = minimize_scalar(lambda tk: dist(tk)[0], bounds=(lo, hi), method="bounded",
+                                  options={"xatol": 1e-7})
+            for tk in (float(res.x), float(t[i])):
+                d, lb = dist(tk)
+                if d < best.distance:
+                    best = WorstCase(d, lb, tk, o.name)
+    return best

@@ -30,6 +30,7 @@ __all__ = [
     "plot_safe_set_over_coverage",
     "plot_safe_set_paths",
     "plot_safe_set_tradeoff",
+    "plot_safe_set_tradeoff_length",
     "plot_sampled_check_gap",
     "plot_uncertain_box",
 ]
@@ -709,14 +710,55 @@ def plot_safe_set_paths(scenario, paths, *, uncertainty=None, times=(1.5, 3.0, 4
     return axes
 
 
+def _spread(ax, factors, runs, color, label):
+    # Per-seed points (a little apart per safe set) and the interquartile band.
+    runs = np.asarray(runs, dtype=float)
+    ok = np.where(np.isfinite(runs), runs, np.nan)
+    q1, q3 = np.nanpercentile(ok, [25, 75], axis=1)
+    ax.fill_between(factors, q1, q3, color=color, alpha=0.15, lw=0, label=f"{label}: IQR")
+    width = 0.02 * (np.ptp(factors) or 1.0)
+    offsets = np.linspace(-width, width, runs.shape[1]) if runs.shape[1] > 1 else np.zeros(1)
+    ax.plot((factors[:, None] + offsets[None, :]).ravel(), ok.ravel(), ".", color=color,
+            alpha=0.5, ms=4, label=f"{label}: one seed")
+
+
+def plot_safe_set_tradeoff_length(tradeoff, safe_sets=("box", "hull"), *, design=None, ax=None):
+    """Notebook 05, section 4: the path length of the same runs as
+    :func:`plot_safe_set_tradeoff` (median, interquartile band and one point per seed).
+
+    ``tradeoff`` must hold ``"path_length"`` (:func:`~ellipse_planner.studies.beyond_the_box.
+    tradeoff`).
+    """
+    if "factors" not in tradeoff or "path_length" not in tradeoff:
+        raise ValueError("tradeoff must hold 'factors' and 'path_length' (got keys "
+                         f"{sorted(map(str, tradeoff))})")
+    factors = _vector(tradeoff["factors"], "tradeoff['factors']")
+    ax, _ = _one_axes(ax, (6.5, 4))
+    for s in safe_sets:
+        runs = np.asarray(tradeoff["path_length"][s], dtype=float)
+        if runs.shape[0] != factors.size:
+            raise ValueError(f"tradeoff['path_length'][{s!r}] must hold one row per factor")
+        line, = ax.plot(factors, np.median(runs, axis=1), "o-", label=f"{s}: median")
+        _spread(ax, factors, runs, line.get_color(), s)
+    ax.set_xlabel(f"uncertainty factor (1 = {design}) [-]" if design
+                  else "uncertainty factor on h, k, Θ [-]")
+    ax.set_ylabel("path length PL [length]")
+    ax.set_title("Path length of the same plans", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
 def plot_safe_set_tradeoff(tradeoff, safe_sets=None, *, design=None, ax=None):
-    """Notebook 05, section 4: median certified fitness per safe set as the uncertainty grows.
+    """Notebook 05, section 4: median certified fitness per safe set as the uncertainty grows,
+    with the interquartile band and one point per seed where ``tradeoff`` holds ``"fun"``.
 
     Parameters
     ----------
     tradeoff : dict
         From :func:`~ellipse_planner.studies.beyond_the_box.tradeoff`: ``"factors"`` [-] and,
-        per safe set, the median certified fitness at each factor [paper objective].
+        per safe set, the median certified fitness at each factor [paper objective];
+        optionally ``"fun"``: ``{safe_set: (factors, seeds)}``, every run's fitness.
     safe_sets : sequence of str, optional
         The safe sets to draw (default: every key but ``"factors"``).
     design : str, optional
@@ -731,7 +773,8 @@ def plot_safe_set_tradeoff(tradeoff, safe_sets=None, *, design=None, ax=None):
         raise ValueError("tradeoff must hold 'factors' (got keys "
                          f"{sorted(map(str, tradeoff))})")
     factors = _vector(tradeoff["factors"], "tradeoff['factors']")
-    safe_sets = [s for s in tradeoff if s != "factors"] if safe_sets is None else list(safe_sets)
+    safe_sets = [s for s in tradeoff if s not in ("factors", "fun", "path_length")] \
+        if safe_sets is None else list(safe_sets)
     if len(safe_sets) == 0:
         raise ValueError("safe_sets must name at least one safe set (got none)")
     for s in safe_sets:
@@ -743,11 +786,14 @@ def plot_safe_set_tradeoff(tradeoff, safe_sets=None, *, design=None, ax=None):
                              f"(got {np.size(tradeoff[s])})")
     ax, _ = _one_axes(ax, (6.5, 4))
     for s in safe_sets:
-        ax.plot(factors, tradeoff[s], "o-", label=s)
+        spread = "fun" in tradeoff and s in tradeoff["fun"]
+        line, = ax.plot(factors, tradeoff[s], "o-", label=f"{s}: median" if spread else s)
+        if spread:
+            _spread(ax, factors, tradeoff["fun"][s], line.get_color(), s)
     ax.set_xlabel(f"uncertainty factor (1 = {design}) [-]" if design
                   else "uncertainty factor on h, k, Θ [-]")
-    ax.set_ylabel("median certified fitness (paper objective)")
+    ax.set_ylabel("certified fitness (paper objective)")
     ax.set_title("Planning against each safe set as the uncertainty grows", fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     return ax

@@ -1,0 +1,104 @@
+"""The study helpers behind the notebooks' corrected claims (issue 11), and the README
+sentences that quote a committed result: each number checked against what computes it."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ellipse_planner import in_uncertain_set, paper_scenario
+from ellipse_planner.scenario import Obstacle, Sinusoid
+from ellipse_planner.studies.beyond_the_box import (paired_comparison, safe_set_benchmark,
+                                                    tradeoff)
+from ellipse_planner.studies.ga_tuning import exact_set_distance, worst_case_distance
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+SC = paper_scenario()
+
+
+def _obstacle(a, b, h, k, theta_bound_deg, theta=0.0):
+    return Obstacle("T", a=a, b=b, x=Sinusoid(0.0), y=Sinusoid(0.0), theta=Sinusoid(theta),
+                    h=h, k=k, theta_bound=np.deg2rad(theta_bound_deg))
+
+
+def test_exact_set_distance_of_a_circle_is_the_rounded_rectangle_distance():
+    # A circle swept over the centre rectangle: a rounded rectangle, whatever the rotation.
+    o = _obstacle(0.1, 0.1, 0.02, 0.03, 10.0)
+    px = np.array([0.5, 0.0, 0.3, 0.0])
+    py = np.array([0.0, 0.4, 0.3, 0.05])
+    d, lb = exact_set_distance(o, px, py, np.zeros(4))
+    corner = np.hypot(0.3 - 0.02, 0.3 - 0.03) - 0.1
+    want = np.array([0.5 - 0.12, 0.4 - 0.13, corner, np.nan])
+    # The normal grid can only under-estimate (by ~|q| step^2 / 8 between grid normals).
+    assert np.allclose(d[:3], want[:3], atol=2e-5) and np.all(d[:3] <= want[:3] + 1e-12)
+    assert d[3] < 0 and np.all(lb <= d + 1e-15)
+
+
+def test_exact_set_distance_sign_matches_in_uncertain_set_and_bound_holds():
+    rng = np.random.default_rng(3)
+    o = SC.obstacles[0]
+    xc, yc, th = o.nominal(1.3)
+    px = xc + rng.uniform(-0.2, 0.2, 600)
+    py = yc + rng.uniform(-0.2, 0.2, 600)
+    d, lb = exact_set_distance(o, px, py, np.full(600, 1.3))
+    inside = in_uncertain_set(px - xc, py - yc, o.a, o.b, th, o.h, o.k, o.theta_bound)
+    assert np.array_equal(d < 0, inside)
+    # A much finer rotation grid never goes below the lower bound.
+    fine, _ = exact_set_distance(o, px, py, np.full(600, 1.3), n_rotations=2049, n_cells=0)
+    assert np.all(lb <= fine + 1e-12)
+
+
+def test_worst_case_distance_of_a_path_through_an_obstacle_is_negative():
+    # The straight diagonal passes through E1's centre region at some time.
+    x = np.array([1 / 3, 2 / 3, 0.999999, 1 / 3, 2 / 3, 0.999999]) * 0.999
+    w = worst_case_distance(SC, x)
+    assert w.distance < 0 and w.lower_bound <= w.distance and w.obstacle
+    far = worst_case_distance(SC, x, near=-1.0)  # no sample close enough: nothing evaluated
+    assert far.distance == np.inf
+
+
+def test_paired_comparison():
+    a = np.array([3.0, 2.0, 4.0, 5.0, 3.5, 2.5])
+    c = paired_comparison(a, a - 0.1)
+    assert c["n"] == 6 and c["lower"] == 6 and np.isclose(c["median_diff"], 0.1)
+    assert c["p"] < 0.05
+    assert paired_comparison(a, a)["p"] == 1.0
+    with pytest.raises(ValueError, match="first and second"):
+        paired_comparison(a, a[:3])
+
+
+def test_tradeoff_reuses_known_results_and_keeps_every_seed():
+    class R:
+        def __init__(self, fun, pl):
+            self.fun, self.path_length, self.certified = fun, pl, True
+
+    known = {1.0: {"box": [R(2.6, 1.5), R(2.7, 1.6)], "hull": [R(2.4, 1.5), R(2.5, 1.4)]}}
+    tr = tradeoff(SC, (1.0,), range(2), known=known)
+    assert np.allclose(tr["fun"]["box"], [[2.6, 2.7]]) and np.allclose(tr["hull"], [2.45])
+    assert np.allclose(tr["path_length"]["hull"], [[1.5, 1.4]])
+    with pytest.raises(ValueError, match="one per seed"):
+        tradeoff(SC, (1.0,), range(3), known=known)
+
+
+def test_readme_quotes_the_safe_set_benchmark():
+    ratio = safe_set_benchmark()["exact_over_hull"]
+    lo, hi = min(ratio.values()), max(ratio.values())
+    quoted = f"{lo:.2f} to {hi:.2f}"
+    assert quoted in re.sub(r"\s+", " ", README), (
+        f"the README should quote the exact set's cost over the hull's as {quoted} "
+        "(benchmarks/results_safe_sets.json)")
+
+
+def test_readme_quotes_the_safe_set_benchmark_times():
+    rows = {r["population"]: r for r in safe_set_benchmark()["rows"]}
+    text = re.sub(r"\s+", " ", README)
+    hull = f"{rows['converged']['hull_median_ms']:.1f} ms (converged population) to " \
+           f"{rows['random']['hull_median_ms']:.1f} ms (random) with the hull"
+    box = sorted(r["box_median_ms"] for r in rows.values())
+    box = f"against {box[0]:.1f} to {box[1]:.1f} ms with the box"
+    naive = f"unpruned it takes {min(r['hull_naive_median_ms'] for r in rows.values()):.0f} ms"
+    for quoted in (hull, box, naive):
+        assert quoted in text, f"the README should say {quoted!r} (results_safe_sets.json)"
