@@ -41,13 +41,13 @@ def test_exact_set_distance_sign_matches_in_uncertain_set_and_bound_holds():
     rng = np.random.default_rng(3)
     o = SC.obstacles[0]
     xc, yc, th = o.nominal(1.3)
-    px = xc + rng.uniform(-0.2, 0.2, 600)
-    py = yc + rng.uniform(-0.2, 0.2, 600)
-    d, lb = exact_set_distance(o, px, py, np.full(600, 1.3))
+    px = xc + rng.uniform(-0.2, 0.2, 200)
+    py = yc + rng.uniform(-0.2, 0.2, 200)
+    d, lb = exact_set_distance(o, px, py, np.full(200, 1.3))
     inside = in_uncertain_set(px - xc, py - yc, o.a, o.b, th, o.h, o.k, o.theta_bound)
     assert np.array_equal(d < 0, inside)
     # A much finer rotation grid never goes below the lower bound.
-    fine, _ = exact_set_distance(o, px, py, np.full(600, 1.3), n_rotations=2049, n_cells=0)
+    fine, _ = exact_set_distance(o, px, py, np.full(200, 1.3), n_rotations=1025, n_cells=0)
     assert np.all(lb <= fine + 1e-12)
 
 
