@@ -13,6 +13,8 @@ from ellipse_planner import in_uncertain_set, paper_scenario
 from ellipse_planner.scenario import Obstacle, Sinusoid
 from ellipse_planner.studies.beyond_the_box import (paired_comparison, safe_set_benchmark,
                                                     tradeoff)
+from ellipse_planner.studies.box_monte_carlo import box_monte_carlo
+from ellipse_planner.studies.derivation import paper_box
 from ellipse_planner.studies.ga_tuning import exact_set_distance, worst_case_distance
 
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
@@ -102,3 +104,13 @@ def test_readme_quotes_the_safe_set_benchmark_times():
     naive = f"unpruned it takes {min(r['hull_naive_median_ms'] for r in rows.values()):.0f} ms"
     for quoted in (hull, box, naive):
         assert quoted in text, f"the README should say {quoted!r} (results_safe_sets.json)"
+
+
+def test_readme_counts_the_literal_formulas_misses_with_uniform_sampling():
+    # Notebook 02 counts them with its corner sampler (its check cells); the README also quotes
+    # uniform sampling, seed 0, which no notebook runs.
+    text = re.sub(r"\s+", " ", README)
+    for tb, quoted in ((100.0, "({n} with seed 0)"), (150.0, "{n:,} with uniform sampling (seed 0)")):
+        p = (2.0, 5.0, np.deg2rad(60.0), 0.5, 1.5, np.deg2rad(tb))
+        n = box_monte_carlo(*p, n=100_000, rng=0, box=paper_box(*p)).violations
+        assert quoted.format(n=n) in text, (tb, n)
