@@ -11,8 +11,7 @@ import pytest
 
 from ellipse_planner import in_uncertain_set, paper_scenario
 from ellipse_planner.scenario import Obstacle, Sinusoid
-from ellipse_planner.studies.beyond_the_box import (paired_comparison, safe_set_benchmark,
-                                                    tradeoff)
+from ellipse_planner.studies.beyond_the_box import paired_comparison, safe_set_benchmark, tradeoff
 from ellipse_planner.studies.box_monte_carlo import box_monte_carlo
 from ellipse_planner.studies.derivation import paper_box
 from ellipse_planner.studies.ga_tuning import exact_set_distance, worst_case_distance
@@ -110,7 +109,8 @@ def test_readme_counts_the_literal_formulas_misses_with_uniform_sampling():
     # Notebook 02 counts them with its corner sampler (its check cells); the README also quotes
     # uniform sampling, seed 0, which no notebook runs.
     text = re.sub(r"\s+", " ", README)
-    for tb, quoted in ((100.0, "({n} with seed 0)"), (150.0, "{n:,} with uniform sampling (seed 0)")):
+    for tb, quoted in ((100.0, "({n} with seed 0)"),
+                       (150.0, "{n:,} with uniform sampling (seed 0)")):
         p = (2.0, 5.0, np.deg2rad(60.0), 0.5, 1.5, np.deg2rad(tb))
         n = box_monte_carlo(*p, n=100_000, rng=0, box=paper_box(*p)).violations
         assert quoted.format(n=n) in text, (tb, n)

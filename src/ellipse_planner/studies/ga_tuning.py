@@ -183,8 +183,8 @@ def exact_set_distance(obstacle, px, py, t, *, n_normals=256, n_rotations=257, n
     ``sigma_C(n) = sqrt(a^2 (n . e1)^2 + b^2 (n . e2)^2) + h |n_x| + k |n_y|``, and the distance
     to the union is the minimum over ``theta_U``.  Both are taken on grids: ``n_normals``
     normals, ``n_rotations`` rotations, and ``n_fine`` rotations across each of the
-    ``n_cells`` rotation steps where the minimum may be lowest.  Positive outside, negative inside (minus the depth in the
-    deepest ``C(theta_U)``).
+    ``n_cells`` rotation steps where the minimum may be lowest.  Positive outside, negative
+    inside (minus the depth in the deepest ``C(theta_U)``).
 
     The normal grid can only under-estimate each ``max``; a rotation grid can over-estimate
     the ``min``, by at most ``max(a, b) * step / 2`` (a rotation by ``d`` moves every point of
