@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .broad_phase import ChunkBroadPhase
 from .checks import check_scenario, nonneg_number, positive
 from .paths import SplinePath, resolve_path, time_grid
 from .safe_sets import get_safe_set
@@ -48,6 +49,7 @@ SPEED_PENALTY = 10.0
 
 _CHUNK = 32  # samples per pruning chunk (one uint32 of bits)
 _BITS = np.uint32
+_BOUND_PAD = 1e-9  # [length] per unit of coordinate size: pads a linear path's chunk bounds
 
 
 class Objective:
@@ -121,14 +123,13 @@ class Objective:
     def _chunk_tables(self):
         g, n_obs, n_chunks = self.grid, len(self.scenario.obstacles), self.n_chunks
         xc, yc, c, s, ar, br = g.xc, g.yc, g.cos, g.sin, g.half_u, g.half_v
-        # World-axis extents of each obstacle's rectangle, then per chunk the one they sweep.
+        # World-axis extents of each obstacle's rectangle, then per chunk the one they sweep:
+        # the broad phase's items.
         ex = np.abs(c) * ar + np.abs(s) * br
         ey = np.abs(s) * ar + np.abs(c) * br
         resh = lambda v: v.reshape(n_obs, n_chunks, _CHUNK)  # noqa: E731
-        self._ob_xmin = resh(xc - ex).min(axis=2)
-        self._ob_xmax = resh(xc + ex).max(axis=2)
-        self._ob_ymin = resh(yc - ey).min(axis=2)
-        self._ob_ymax = resh(yc + ey).max(axis=2)
+        self._broad = ChunkBroadPhase(resh(xc - ex).min(axis=2), resh(xc + ex).max(axis=2),
+                                      resh(yc - ey).min(axis=2), resh(yc + ey).max(axis=2))
         # Rectangle parameters as one row per (obstacle, chunk), gathered with a single take;
         # padded samples get half-width -inf so that they never count as inside.
         stack = np.stack([xc, yc, c, s, ar, br], axis=1)  # (O, 6, Tpad)
@@ -137,7 +138,8 @@ class Objective:
             stack.reshape(n_obs, 6, n_chunks, _CHUNK).transpose(0, 2, 1, 3)).reshape(-1, 6, _CHUNK)
         # Chunk bounding rectangles of a path: for linear splines the positions at the chunk's
         # ends and at the knots inside it bound every sample (the path is straight between
-        # them); otherwise all of the chunk's samples are used.
+        # them), up to rounding, which a pad covers; otherwise all of the chunk's samples are
+        # used.  Laid out (m, chunks) so that the bound is m - 1 elementwise min/max.
         self._bound_m = None
         path, t_pad = self.path, self._t_pad
         if self._basis_t is not None and getattr(path, "degree", None) == 1:
@@ -148,7 +150,7 @@ class Objective:
             times = np.array([np.concatenate([[lo, hi], v, np.full(m - 2 - len(v), hi)])
                               for lo, hi, v in zip(first, last, inner, strict=True)])
             self._bound_m = m
-            self._basis_bound = np.ascontiguousarray(path.linear_basis(times.ravel()).T)
+            self._basis_bound = np.ascontiguousarray(path.linear_basis(times.T.ravel()).T)
 
     def _wait(self):
         """Samples of the wait at the goal inside a safe set, and the largest value there."""
@@ -230,26 +232,39 @@ class Objective:
         return self._collisions(coef, px, py)
 
     def _chunk_bounds(self, coef, px, py):
-        """Bounding rectangle of each path chunk: four arrays ``(P, 1, chunks)``."""
+        """Bounding rectangle of each path chunk: four arrays ``(P, chunks)``."""
         P, n_chunks = px.shape[0], self.n_chunks
         if self._bound_m is not None:
             sx, sy = self.path.start
-            bx = (coef[:, 0] @ self._basis_bound).reshape(P, n_chunks, self._bound_m) + sx
-            by = (coef[:, 1] @ self._basis_bound).reshape(P, n_chunks, self._bound_m) + sy
-        else:
-            bx, by = px.reshape(P, n_chunks, _CHUNK), py.reshape(P, n_chunks, _CHUNK)
-        return (bx.min(axis=2)[:, None], bx.max(axis=2)[:, None],
-                by.min(axis=2)[:, None], by.max(axis=2)[:, None])
+            m = self._bound_m
+            bx = (coef[:, 0] @ self._basis_bound).reshape(P, m, n_chunks)
+            by = (coef[:, 1] @ self._basis_bound).reshape(P, m, n_chunks)
+            # The samples are the same sums as these positions, with other weights: each is
+            # within a few ulps of the path's exact position.  The pad (far more than
+            # rounding, far less than anything geometric) makes the bound hold for them.
+            pad = _BOUND_PAD * (1.0 + float(np.abs(coef).max()) * coef.shape[2]
+                                + abs(sx) + abs(sy))
+            xmin, xmax, ymin, ymax = bx[:, 0].copy(), bx[:, 0].copy(), by[:, 0].copy(), \
+                by[:, 0].copy()
+            for j in range(1, m):
+                np.minimum(xmin, bx[:, j], out=xmin)
+                np.maximum(xmax, bx[:, j], out=xmax)
+                np.minimum(ymin, by[:, j], out=ymin)
+                np.maximum(ymax, by[:, j], out=ymax)
+            xmin += sx - pad
+            xmax += sx + pad
+            ymin += sy - pad
+            ymax += sy + pad
+            return xmin, xmax, ymin, ymax
+        bx, by = px.reshape(P, n_chunks, _CHUNK), py.reshape(P, n_chunks, _CHUNK)
+        return bx.min(axis=2), bx.max(axis=2), by.min(axis=2), by.max(axis=2)
 
     def _collisions(self, coef, px, py):
         P, n_chunks = px.shape[0], self.n_chunks
         if self.grid.xc.shape[0] == 0:
             return np.full(P, self.wait_collisions, dtype=np.int64)
-        xmin, xmax, ymin, ymax = self._chunk_bounds(coef, px, py)
-        near = ((xmax >= self._ob_xmin) & (xmin <= self._ob_xmax)
-                & (ymax >= self._ob_ymin) & (ymin <= self._ob_ymax))  # (P, O, chunks)
-        # Order (path, chunk, obstacle), so that one sample's obstacles are adjacent.
-        pi, ci, oi = np.nonzero(near.transpose(0, 2, 1))
+        # Ordered (path, chunk, obstacle), so that one sample's obstacles are adjacent.
+        pi, ci, oi = self._broad.pairs(*self._chunk_bounds(coef, px, py))
         if pi.size == 0:
             return np.full(P, self.wait_collisions, dtype=np.int64)
         rows = pi * n_chunks + ci
