@@ -214,8 +214,11 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         p = path.positions(x[None, :], mid)[0]
         g, lip = np.empty(mid.size), np.empty(mid.size)
         v_rel = v_rob + speeds[who]
-        for i in np.unique(who):
-            sel = who == i
+        # The open intervals grouped by obstacle (each group in increasing index order, as a
+        # boolean mask would give it), in one sort rather than one pass per obstacle.
+        order = np.argsort(who, kind="stable")
+        for sel in np.split(order, np.flatnonzero(np.diff(who[order])) + 1):
+            i = who[sel[0]]
             g[sel], dist = safe_set.clearance(obstacles[i], p[sel], mid[sel], margin)
             # |p - c| on the interval: its value at the midpoint plus the relative motion.
             radius = dist + v_rel[sel] * half[sel]

@@ -49,6 +49,7 @@ SPEED_PENALTY = 10.0
 
 _CHUNK = 32  # samples per pruning chunk (one uint32 of bits)
 _BITS = np.uint32
+_CF_CACHE_SIZE = 1 << 16  # paths whose CF is remembered (a GA run evaluates about 10**4)
 _BOUND_PAD = 1e-9  # [length] per unit of coordinate size: pads a linear path's chunk bounds
 
 
@@ -116,6 +117,7 @@ class Objective:
         self._basis_t = None if basis is None else np.ascontiguousarray(basis.T)  # (N, Tpad)
         self.grid = self.safe_set.grid(scenario.obstacles, t_pad, margin)
         self._chunk_tables()
+        self._cf_cache = {}  # x.tobytes() -> CF (_cached_collisions)
         self.wait_collisions, self._wait_max = self._wait()
 
     # --- precomputation -------------------------------------------------------------------
@@ -228,8 +230,33 @@ class Objective:
     def collisions(self, x):
         """Collision function CF ``(P,)``: samples inside any safe set (``f > 0``), the wait
         at the goal included."""
-        px, py, coef = self._xy(self.path.check_x(x))
-        return self._collisions(coef, px, py)
+        x = self.path.check_x(x)
+        px, py, coef = self._xy(x)
+        return self._cached_collisions(x, coef, px, py)
+
+    def _cached_collisions(self, x, coef, px, py):
+        """:meth:`_collisions`, remembering CF per path: a GA evaluates many children equal to
+        an earlier individual (crossover of equal parents, mutations that found no feasible
+        step; about 40 % of the paper's calls), and CF is the expensive part.
+
+        CF is a function of the path's sampled positions only (the broad phase is exact),
+        so a remembered count is the count; ``x`` is the key, bit for bit.
+        """
+        cache = self._cf_cache
+        keys = [row.tobytes() for row in x]
+        cf = np.fromiter((cache.get(k, -1) for k in keys), dtype=np.int64, count=len(keys))
+        miss = np.flatnonzero(cf < 0)
+        if miss.size == len(keys):
+            cf = self._collisions(coef, px, py)
+        elif miss.size:
+            cf[miss] = self._collisions(coef[miss], px[miss], py[miss])
+        else:
+            return cf
+        if len(cache) + miss.size > _CF_CACHE_SIZE:
+            cache.clear()
+        for i in miss.tolist():
+            cache[keys[i]] = int(cf[i])
+        return cf
 
     def _chunk_bounds(self, coef, px, py):
         """Bounding rectangle of each path chunk: four arrays ``(P, chunks)``."""
@@ -285,7 +312,7 @@ class Objective:
             self._refine(inside, px, py, rows, ci, oi, blk, P * n_chunks)
         # One bit per sample; OR over the obstacles of a chunk, then count the bits.
         bits = np.packbits(inside, axis=1, bitorder="little").view(_BITS)[:, 0]
-        start = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+        start = np.flatnonzero(np.concatenate(([True], rows[1:] != rows[:-1])))
         union = np.bitwise_or.reduceat(bits, start)
         counts = np.bincount(pi[start], weights=np.bitwise_count(union), minlength=P)
         return counts.astype(np.int64) + self.wait_collisions
@@ -307,7 +334,7 @@ class Objective:
         or ``length + CF`` / ``arrival time + CF`` (``cost``), plus the speed penalty."""
         x = self.path.check_x(x)
         px, py, coef = self._xy(x)
-        cf = self._collisions(coef, px, py)
+        cf = self._cached_collisions(x, coef, px, py)
         # A linear family's length from the coefficients already computed, if it can.
         by_coef = getattr(self.path, "length_of_coefficients", None)
         length = (lambda: by_coef(coef)) if by_coef and coef is not None else \
