@@ -14,7 +14,7 @@ can exploit.
 
 What is timed, for each size, in one process:
 
-- ``objective``: one call ``Objective(sc)(X)`` for 40 random paths (uniform in [0, 1)^6,
+- ``objective``: one call ``Objective(sc, cache=False)(X)`` for 40 random paths (uniform in [0, 1)^6,
   seed 0) x 701 samples; the median per call over many timeit rounds (and the set-up,
   ``Objective(sc)``, once);
 - ``certify``: ``certify(sc, x)`` of the straight path on [0, 10] s, median of a few calls
@@ -99,7 +99,7 @@ def measure(n, log):
     assert len(sc.obstacles) == n
     X = np.random.default_rng(0).uniform(0.0, 1.0, (P, 6))
     t0 = time.perf_counter()
-    obj = Objective(sc)
+    obj = Objective(sc, cache=False)  # the same X every call: time the computation, not a lookup
     setup = time.perf_counter() - t0
     assert obj.t.size == 701
     obj_median, obj_best, number = _per_call(lambda: obj(X))

@@ -73,6 +73,10 @@ class Objective:
         What counts as inside an obstacle (a name in
         :data:`~ellipse_planner.safe_sets.SAFE_SETS` or a :class:`SafeSet`); default the
         paper's box.  The obstacle values keep the convention "positive inside".
+    cache : bool
+        Remember each path's CF (keyed by ``x`` bit for bit, up to 65536 paths): a GA
+        evaluates many children equal to earlier individuals.  False computes every call
+        afresh (for timing the computation itself).
 
     Attributes
     ----------
@@ -90,7 +94,7 @@ class Objective:
     """
 
     def __init__(self, scenario, path=None, *, dt=0.01, margin=0.0, safe_set="box", cost=None,
-                 v_max=None):
+                 v_max=None, cache=True):
         scenario = check_scenario(scenario)
         path = resolve_path(scenario, path)
         margin = nonneg_number("margin", margin)
@@ -117,7 +121,7 @@ class Objective:
         self._basis_t = None if basis is None else np.ascontiguousarray(basis.T)  # (N, Tpad)
         self.grid = self.safe_set.grid(scenario.obstacles, t_pad, margin)
         self._chunk_tables()
-        self._cf_cache = {}  # x.tobytes() -> CF (_cached_collisions)
+        self._cf_cache = {} if cache else None  # x.tobytes() -> CF (_cached_collisions)
         self.wait_collisions, self._wait_max = self._wait()
 
     # --- precomputation -------------------------------------------------------------------
@@ -243,13 +247,16 @@ class Objective:
         so a remembered count is the count; ``x`` is the key, bit for bit.
         """
         cache = self._cf_cache
+        if cache is None:
+            return self._collisions(coef, px, py)
         keys = [row.tobytes() for row in x]
-        cf = np.fromiter((cache.get(k, -1) for k in keys), dtype=np.int64, count=len(keys))
+        get = cache.get
+        cf = np.array([get(k, -1) for k in keys], dtype=np.int64)
         miss = np.flatnonzero(cf < 0)
         if miss.size == len(keys):
             cf = self._collisions(coef, px, py)
         elif miss.size:
-            cf[miss] = self._collisions(coef[miss], px[miss], py[miss])
+            cf[miss] = self._collisions(coef, px, py, miss)
         else:
             return cf
         if len(cache) + miss.size > _CF_CACHE_SIZE:
@@ -258,12 +265,15 @@ class Objective:
             cache[keys[i]] = int(cf[i])
         return cf
 
-    def _chunk_bounds(self, coef, px, py):
-        """Bounding rectangle of each path chunk: four arrays ``(P, chunks)``."""
-        P, n_chunks = px.shape[0], self.n_chunks
+    def _chunk_bounds(self, coef, px, py, which):
+        """Bounding rectangle of each chunk of the paths ``which`` (all if None): four arrays
+        ``(P, chunks)``."""
+        n_chunks = self.n_chunks
         if self._bound_m is not None:
+            if which is not None:
+                coef = coef[which]
+            P, m = coef.shape[0], self._bound_m
             sx, sy = self.path.start
-            m = self._bound_m
             bx = (coef[:, 0] @ self._basis_bound).reshape(P, m, n_chunks)
             by = (coef[:, 1] @ self._basis_bound).reshape(P, m, n_chunks)
             # The samples are the same sums as these positions, with other weights: each is
@@ -271,9 +281,9 @@ class Objective:
             # rounding, far less than anything geometric) makes the bound hold for them.
             pad = _BOUND_PAD * (1.0 + float(np.abs(coef).max()) * coef.shape[2]
                                 + abs(sx) + abs(sy))
-            xmin, xmax, ymin, ymax = bx[:, 0].copy(), bx[:, 0].copy(), by[:, 0].copy(), \
-                by[:, 0].copy()
-            for j in range(1, m):
+            xmin, xmax = np.minimum(bx[:, 0], bx[:, 1]), np.maximum(bx[:, 0], bx[:, 1])
+            ymin, ymax = np.minimum(by[:, 0], by[:, 1]), np.maximum(by[:, 0], by[:, 1])
+            for j in range(2, m):
                 np.minimum(xmin, bx[:, j], out=xmin)
                 np.maximum(xmax, bx[:, j], out=xmax)
                 np.minimum(ymin, by[:, j], out=ymin)
@@ -283,20 +293,25 @@ class Objective:
             ymin += sy - pad
             ymax += sy + pad
             return xmin, xmax, ymin, ymax
-        bx, by = px.reshape(P, n_chunks, _CHUNK), py.reshape(P, n_chunks, _CHUNK)
+        if which is not None:
+            px, py = px[which], py[which]
+        bx, by = px.reshape(-1, n_chunks, _CHUNK), py.reshape(-1, n_chunks, _CHUNK)
         return bx.min(axis=2), bx.max(axis=2), by.min(axis=2), by.max(axis=2)
 
-    def _collisions(self, coef, px, py):
-        P, n_chunks = px.shape[0], self.n_chunks
+    def _collisions(self, coef, px, py, which=None):
+        """CF of the paths ``which`` (indices into the rows of ``px``; all if None)."""
+        n_chunks = self.n_chunks
+        P = px.shape[0] if which is None else which.size
         if self.grid.xc.shape[0] == 0:
             return np.full(P, self.wait_collisions, dtype=np.int64)
         # Ordered (path, chunk, obstacle), so that one sample's obstacles are adjacent.
-        pi, ci, oi = self._broad.pairs(*self._chunk_bounds(coef, px, py))
+        pi, ci, oi = self._broad.pairs(*self._chunk_bounds(coef, px, py, which))
         if pi.size == 0:
             return np.full(P, self.wait_collisions, dtype=np.int64)
-        rows = pi * n_chunks + ci
-        bx = px.reshape(P * n_chunks, _CHUNK).take(rows, axis=0)
-        by = py.reshape(P * n_chunks, _CHUNK).take(rows, axis=0)
+        rows = (pi if which is None else which[pi]) * n_chunks + ci  # rows of px's chunks
+        n_rows = px.shape[0] * n_chunks
+        bx = px.reshape(n_rows, _CHUNK).take(rows, axis=0)
+        by = py.reshape(n_rows, _CHUNK).take(rows, axis=0)
         blk = self._blocks.take(oi * n_chunks + ci, axis=0)  # (n, 6, CHUNK)
         bx -= blk[:, 0]
         by -= blk[:, 1]
@@ -309,7 +324,7 @@ class Objective:
         np.abs(by, out=by)
         inside = (u < blk[:, 4]) & (by < blk[:, 5])
         if self.safe_set.refines:
-            self._refine(inside, px, py, rows, ci, oi, blk, P * n_chunks)
+            self._refine(inside, px, py, rows, ci, oi, blk, n_rows)
         # One bit per sample; OR over the obstacles of a chunk, then count the bits.
         bits = np.packbits(inside, axis=1, bitorder="little").view(_BITS)[:, 0]
         start = np.flatnonzero(np.concatenate(([True], rows[1:] != rows[:-1])))
