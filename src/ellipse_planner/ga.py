@@ -179,7 +179,7 @@ def _counts(population_size, elite_count, crossover_fraction):
     return elite_count, n_crossover, n_mutation, 2 * n_crossover + n_mutation
 
 
-def _fitscaling_rank(scores, n_parents):
+def _fitscaling_rank(scores, n_parents, order=None):
     """Rank fitness scaling (MATLAB ``fitscalingrank``): expectations for each individual.
 
     Sort the raw scores ascending (minimisation; ties keep their order, as MATLAB's
@@ -195,6 +195,8 @@ def _fitscaling_rank(scores, n_parents):
         Raw fitness values, lower is better.
     n_parents : int
         Number of parents the selection will draw.
+    order : (P,) ndarray, optional
+        ``np.argsort(scores, kind="stable")``, if the caller has it already.
 
     Returns
     -------
@@ -202,11 +204,20 @@ def _fitscaling_rank(scores, n_parents):
         Expectation of each individual (in the input order), summing to ``n_parents``.
     """
     scores = np.asarray(scores, dtype=float)
-    order = np.argsort(scores, kind="stable")
-    raw = 1.0 / np.sqrt(np.arange(1, scores.size + 1))
-    expectation = np.empty_like(raw)
-    expectation[order] = raw * (n_parents / raw.sum())
+    if order is None:
+        order = np.argsort(scores, kind="stable")
+    expectation = np.empty(scores.size)
+    expectation[order] = _rank_expectations(scores.size, n_parents)
     return expectation
+
+
+@functools.cache
+def _rank_expectations(population_size, n_parents):
+    """The k-th best's expectation ``1/sqrt(k)``, scaled to sum to ``n_parents`` (read-only)."""
+    raw = 1.0 / np.sqrt(np.arange(1, population_size + 1))
+    out = raw * (n_parents / raw.sum())
+    out.flags.writeable = False
+    return out
 
 
 def _selection_stochastic_uniform(expectation, n_parents, rng):
@@ -223,10 +234,18 @@ def _selection_stochastic_uniform(expectation, n_parents, rng):
     """
     wheel = np.cumsum(expectation) / n_parents
     step = 1.0 / n_parents
-    positions = step * (rng.random() + np.arange(n_parents))
+    positions = step * (rng.random() + _float_range(n_parents))
     # First segment whose right end exceeds the position (MATLAB: position < wheel(j));
     # the clip guards against cumsum's last entry landing a rounding error below 1.
     return np.minimum(np.searchsorted(wheel, positions, side="right"), wheel.size - 1)
+
+
+@functools.cache
+def _float_range(n):
+    """``0.0, 1.0, ..., n - 1`` (read-only): ``np.arange(n)`` as the floats it adds as."""
+    out = np.arange(n, dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 def _crossover_scattered(parents1, parents2, rng):
@@ -297,17 +316,19 @@ def _mutation_adaptfeasible(parents, low, high, exponent, rng):
     # One draw for all the randomness of this call, cut into its uses.
     u = rng.random((m, n * n + 3 * n + 4 * n))
     u_lower = u[:, : n * n].reshape(m, n, n)
-    u_sign, u_rows, u_cols = u[:, n * n : n * n + 3 * n].reshape(m, 3, n).transpose(1, 0, 2)
+    u_sign = u[:, n * n : n * n + n]
+    # the row and the column permutation keys, sorted in one call (row by row, as two)
+    u_perm = u[:, n * n + n : n * n + 3 * n].reshape(m, 2, n)
     u_order = u[:, n * n + 3 * n :]  # one key per direction: 2n basis, 2n tangent
 
     # LTMADS basis: integers in {-(c-1), ..., c-1} strictly below the diagonal, +-c on it,
     # then rows and columns permuted; its columns are the directions.
     lower = np.where(below_diagonal, np.floor(u_lower * (2 * c - 1)) - (c - 1), 0.0)
-    diag = np.arange(n)
+    diag, rows_m = np.arange(n), np.arange(m)
     lower[:, diag, diag] = np.where(u_sign < 0.5, -c, c)
-    rows = np.argsort(u_rows, axis=1)
-    cols = np.argsort(u_cols, axis=1)
-    directions = lower[np.arange(m)[:, None, None], rows[:, None, :], cols[:, :, None]]
+    perm = np.argsort(u_perm, axis=2)
+    rows, cols = perm[:, 0], perm[:, 1]
+    directions = lower[rows_m[:, None, None], rows[:, None, :], cols[:, :, None]]
     directions = np.concatenate([directions, -directions], axis=1)  # (m, 2n, n genes)
     keys = u_order[:, : 2 * n]
 
@@ -325,7 +346,6 @@ def _mutation_adaptfeasible(parents, low, high, exponent, rng):
         free = ~active & has_active
         inside[:, 2 * n :] &= np.concatenate([free, free], axis=1)
 
-    rows_m = np.arange(m)
     order = np.argsort(keys, axis=1)
     inside_in_order = inside[rows_m[:, None], order]
     first = order[rows_m, np.argmax(inside_in_order, axis=1)]
@@ -513,14 +533,16 @@ def minimize(
     nfev = population_size
     best = np.empty(max_generations + 1)
     mean = np.empty(max_generations + 1)
-    best[0], mean[0] = scores.min(), scores.mean()
+    # (a sum over the count is what mean() computes, without its Python overhead)
+    best[0], mean[0] = scores.min(), scores.sum() / scores.size
     exponent = 0  # adaptive-feasible step 4**-0 = 1
 
     status = _STATUS_MAX_GENERATIONS
     for generation in range(1, max_generations + 1):
-        expectation = _fitscaling_rank(scores, n_parents)
+        ranked = np.argsort(scores, kind="stable")
+        expectation = _fitscaling_rank(scores, n_parents, ranked)
         parents = rng.permutation(_selection_stochastic_uniform(expectation, n_parents, rng))
-        elites = np.argsort(scores, kind="stable")[:n_elite]
+        elites = ranked[:n_elite]
 
         pairs = population[parents[: 2 * n_crossover]]
         crossover_kids = _crossover_scattered(pairs[0::2], pairs[1::2], rng)
@@ -537,7 +559,7 @@ def minimize(
         scores = np.concatenate([scores[elites], _evaluate(fun, kids)])
         nfev += kids.shape[0]
 
-        best[generation], mean[generation] = scores.min(), scores.mean()
+        best[generation], mean[generation] = scores.min(), scores.sum() / scores.size
         exponent = _next_step_exponent(exponent, best[generation] < best[generation - 1])
 
         stop_requested = False

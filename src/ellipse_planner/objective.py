@@ -156,6 +156,7 @@ class Objective:
             times = np.array([np.concatenate([[lo, hi], v, np.full(m - 2 - len(v), hi)])
                               for lo, hi, v in zip(first, last, inner, strict=True)])
             self._bound_m = m
+            self._start_col = np.asarray(path.start, dtype=float).reshape(2, 1)
             self._basis_bound = np.ascontiguousarray(path.linear_basis(times.T.ravel()).T)
 
     def _wait(self):
@@ -273,26 +274,20 @@ class Objective:
             if which is not None:
                 coef = coef[which]
             P, m = coef.shape[0], self._bound_m
-            sx, sy = self.path.start
-            bx = (coef[:, 0] @ self._basis_bound).reshape(P, m, n_chunks)
-            by = (coef[:, 1] @ self._basis_bound).reshape(P, m, n_chunks)
+            # Both axes in one product: rows (path, axis), then (m, chunks) per row.
+            pos = (np.ascontiguousarray(coef).reshape(2 * P, -1) @ self._basis_bound).reshape(
+                P, 2, m, n_chunks)
             # The samples are the same sums as these positions, with other weights: each is
             # within a few ulps of the path's exact position.  The pad (far more than
             # rounding, far less than anything geometric) makes the bound hold for them.
+            start = self._start_col
             pad = _BOUND_PAD * (1.0 + float(np.abs(coef).max()) * coef.shape[2]
-                                + abs(sx) + abs(sy))
-            xmin, xmax = np.minimum(bx[:, 0], bx[:, 1]), np.maximum(bx[:, 0], bx[:, 1])
-            ymin, ymax = np.minimum(by[:, 0], by[:, 1]), np.maximum(by[:, 0], by[:, 1])
-            for j in range(2, m):
-                np.minimum(xmin, bx[:, j], out=xmin)
-                np.maximum(xmax, bx[:, j], out=xmax)
-                np.minimum(ymin, by[:, j], out=ymin)
-                np.maximum(ymax, by[:, j], out=ymax)
-            xmin += sx - pad
-            xmax += sx + pad
-            ymin += sy - pad
-            ymax += sy + pad
-            return xmin, xmax, ymin, ymax
+                                + float(np.abs(start).max()))
+            lo = pos.min(axis=2)
+            lo += start - pad
+            hi = pos.max(axis=2)
+            hi += start + pad
+            return lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]
         if which is not None:
             px, py = px[which], py[which]
         bx, by = px.reshape(-1, n_chunks, _CHUNK), py.reshape(-1, n_chunks, _CHUNK)

@@ -280,7 +280,8 @@ class SplinePath(PathFamily):
     def length_of_coefficients(self, coef):
         """:meth:`length` from full coefficients ``(P, 2, N)`` (:meth:`coefficients`)."""
         pts = np.einsum("pan,ln->pla", coef, self._length_basis)
-        return np.hypot(*np.diff(pts, axis=1).transpose(2, 0, 1)).sum(axis=1)
+        d = pts[:, 1:] - pts[:, :-1]  # np.diff's own operation, without its overhead
+        return np.hypot(d[..., 0], d[..., 1]).sum(axis=1)
 
     def speed_bound(self, x):
         """Upper bound on the robot's speed [length/s] over ``[0, t_goal]``, per path ``(P,)``.
