@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import importlib
 import json
 import os
 import platform
@@ -37,7 +38,6 @@ from pathlib import Path
 
 import numpy as np
 
-import importlib
 from ellipse_planner import paper_scenario, plan
 
 objective = importlib.import_module("ellipse_planner.objective")

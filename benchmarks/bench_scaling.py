@@ -14,8 +14,9 @@ can exploit.
 
 What is timed, for each size, in one process:
 
-- ``objective``: one call ``Objective(sc, cache=False)(X)`` for 40 random paths (uniform in [0, 1)^6,
-  seed 0) x 701 samples; the median per call over many timeit rounds (and the set-up,
+- ``objective``: one call ``Objective(sc, cache=False)(X)`` for 40 random paths (uniform in
+  [0, 1)^6, seed 0) x 701 samples (without the cache of CF per path, which the repeated ``X``
+  would only look up); the median per call over many timeit rounds (and the set-up,
   ``Objective(sc)``, once);
 - ``certify``: ``certify(sc, x)`` of the straight path on [0, 10] s, median of a few calls
   (it is checked to be certified);

@@ -57,7 +57,7 @@ class ChunkBroadPhase:
             # (C, O) so that the dense test (Q, C, O) is contiguous, ordered as the output.
             self._rect = tuple(np.ascontiguousarray(a.T) for a in (xmin, xmax, ymin, ymax))
             return
-        O, C = self.n_items, self.n_chunks
+        C = self.n_chunks
         order = np.argsort(xmin, axis=0, kind="stable")  # (O, C): per chunk, by xmin
         cols = np.arange(C)
         sort = lambda a: a[order, cols].T  # (C, O) in each chunk's sorted order  # noqa: E731
