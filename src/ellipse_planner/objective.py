@@ -16,7 +16,11 @@ path's CF (zero in the paper's scenario, whose goal no box reaches). The boxes d
 on the path, so :class:`Objective` computes them once per scenario. Evaluation is vectorized
 over a population: the time grid is cut into chunks of 32 samples, a chunk of a path is
 tested against an obstacle only where their bounding rectangles overlap (most pairs are far
-apart), and only those samples are transformed into the box frame.
+apart), and only those samples are transformed into the box frame.  The overlapping pairs come
+from :class:`~ellipse_planner.broad_phase.ChunkBroadPhase` (the dense test for a few obstacles,
+a sort-and-sweep on x per chunk for many), which finds exactly the pairs the dense test
+would, so CF does not depend on it.  CF is remembered per path (``cache``): a GA evaluates many
+children equal to an earlier individual.
 
 Safe sets (beyond the paper): any registered :class:`~ellipse_planner.safe_sets.SafeSet`
 decides what counts as inside.  Each gives a body-frame rectangle that contains it (for
