@@ -54,6 +54,7 @@ SPEED_PENALTY = 10.0
 _CHUNK = 32  # samples per pruning chunk (one uint32 of bits)
 _BITS = np.uint32
 _CF_CACHE_SIZE = 1 << 16  # paths whose CF is remembered (a GA run evaluates about 10**4)
+_NARROW_BATCH = 512  # (path, chunk, obstacle) triples tested at once
 _BOUND_PAD = 1e-9  # [length] per unit of coordinate size: pads a linear path's chunk bounds
 
 
@@ -309,21 +310,30 @@ class Objective:
             return np.full(P, self.wait_collisions, dtype=np.int64)
         rows = (pi if which is None else which[pi]) * n_chunks + ci  # rows of px's chunks
         n_rows = px.shape[0] * n_chunks
-        bx = px.reshape(n_rows, _CHUNK).take(rows, axis=0)
-        by = py.reshape(n_rows, _CHUNK).take(rows, axis=0)
-        blk = self._blocks.take(oi * n_chunks + ci, axis=0)  # (n, 6, CHUNK)
-        bx -= blk[:, 0]
-        by -= blk[:, 1]
-        u = bx * blk[:, 2]
-        u += by * blk[:, 3]
-        by *= blk[:, 2]
-        bx *= blk[:, 3]
-        by -= bx  # v
-        np.abs(u, out=u)
-        np.abs(by, out=by)
-        inside = (u < blk[:, 4]) & (by < blk[:, 5])
-        if self.safe_set.refines:
-            self._refine(inside, px, py, rows, ci, oi, blk, n_rows)
+        px_rows, py_rows = px.reshape(n_rows, _CHUNK), py.reshape(n_rows, _CHUNK)
+        block = oi * n_chunks + ci
+        inside = np.empty((rows.size, _CHUNK), dtype=bool)
+        # In batches of pairs, so that the gathered rectangles stay in cache (many obstacles).
+        for lo in range(0, rows.size, _NARROW_BATCH):
+            sl = slice(lo, lo + _NARROW_BATCH)
+            r = rows[sl]
+            bx = px_rows.take(r, axis=0)
+            by = py_rows.take(r, axis=0)
+            blk = self._blocks.take(block[sl], axis=0)  # (n, 6, CHUNK)
+            bx -= blk[:, 0]
+            by -= blk[:, 1]
+            u = bx * blk[:, 2]
+            u += by * blk[:, 3]
+            by *= blk[:, 2]
+            bx *= blk[:, 3]
+            by -= bx  # v
+            np.abs(u, out=u)
+            np.abs(by, out=by)
+            ins = inside[sl]
+            np.less(u, blk[:, 4], out=ins)
+            ins &= by < blk[:, 5]
+            if self.safe_set.refines:
+                self._refine(ins, px, py, r, ci[sl], oi[sl], blk, n_rows)
         # One bit per sample; OR over the obstacles of a chunk, then count the bits.
         bits = np.packbits(inside, axis=1, bitorder="little").view(_BITS)[:, 0]
         start = np.flatnonzero(np.concatenate(([True], rows[1:] != rows[:-1])))
