@@ -16,7 +16,11 @@ path's CF (zero in the paper's scenario, whose goal no box reaches). The boxes d
 on the path, so :class:`Objective` computes them once per scenario. Evaluation is vectorized
 over a population: the time grid is cut into chunks of 32 samples, a chunk of a path is
 tested against an obstacle only where their bounding rectangles overlap (most pairs are far
-apart), and only those samples are transformed into the box frame.
+apart), and only those samples are transformed into the box frame.  The overlapping pairs come
+from :class:`~ellipse_planner.broad_phase.ChunkBroadPhase` (the dense test for a few obstacles,
+a sort-and-sweep on x per chunk for many), which finds exactly the pairs the dense test
+would, so CF does not depend on it.  CF is remembered per path (``cache``): a GA evaluates many
+children equal to an earlier individual.
 
 Safe sets (beyond the paper): any registered :class:`~ellipse_planner.safe_sets.SafeSet`
 decides what counts as inside.  Each gives a body-frame rectangle that contains it (for
@@ -34,6 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .broad_phase import ChunkBroadPhase
 from .checks import check_scenario, nonneg_number, positive
 from .paths import SplinePath, resolve_path, time_grid
 from .safe_sets import get_safe_set
@@ -48,6 +53,9 @@ SPEED_PENALTY = 10.0
 
 _CHUNK = 32  # samples per pruning chunk (one uint32 of bits)
 _BITS = np.uint32
+_CF_CACHE_SIZE = 1 << 16  # paths whose CF is remembered (a GA run evaluates about 10**4)
+_NARROW_BATCH = 512  # (path, chunk, obstacle) triples tested at once
+_BOUND_PAD = 1e-9  # [length] per unit of coordinate size: pads a linear path's chunk bounds
 
 
 class Objective:
@@ -70,6 +78,10 @@ class Objective:
         What counts as inside an obstacle (a name in
         :data:`~ellipse_planner.safe_sets.SAFE_SETS` or a :class:`SafeSet`); default the
         paper's box.  The obstacle values keep the convention "positive inside".
+    cache : bool
+        Remember each path's CF (keyed by ``x`` bit for bit, up to 65536 paths): a GA
+        evaluates many children equal to earlier individuals.  False computes every call
+        afresh (for timing the computation itself).
 
     Attributes
     ----------
@@ -87,7 +99,7 @@ class Objective:
     """
 
     def __init__(self, scenario, path=None, *, dt=0.01, margin=0.0, safe_set="box", cost=None,
-                 v_max=None):
+                 v_max=None, cache=True):
         scenario = check_scenario(scenario)
         path = resolve_path(scenario, path)
         margin = nonneg_number("margin", margin)
@@ -114,6 +126,7 @@ class Objective:
         self._basis_t = None if basis is None else np.ascontiguousarray(basis.T)  # (N, Tpad)
         self.grid = self.safe_set.grid(scenario.obstacles, t_pad, margin)
         self._chunk_tables()
+        self._cf_cache = {} if cache else None  # x.tobytes() -> CF (_cached_collisions)
         self.wait_collisions, self._wait_max = self._wait()
 
     # --- precomputation -------------------------------------------------------------------
@@ -121,14 +134,13 @@ class Objective:
     def _chunk_tables(self):
         g, n_obs, n_chunks = self.grid, len(self.scenario.obstacles), self.n_chunks
         xc, yc, c, s, ar, br = g.xc, g.yc, g.cos, g.sin, g.half_u, g.half_v
-        # World-axis extents of each obstacle's rectangle, then per chunk the one they sweep.
+        # World-axis extents of each obstacle's rectangle, then per chunk the one they sweep:
+        # the broad phase's items.
         ex = np.abs(c) * ar + np.abs(s) * br
         ey = np.abs(s) * ar + np.abs(c) * br
         resh = lambda v: v.reshape(n_obs, n_chunks, _CHUNK)  # noqa: E731
-        self._ob_xmin = resh(xc - ex).min(axis=2)
-        self._ob_xmax = resh(xc + ex).max(axis=2)
-        self._ob_ymin = resh(yc - ey).min(axis=2)
-        self._ob_ymax = resh(yc + ey).max(axis=2)
+        self._broad = ChunkBroadPhase(resh(xc - ex).min(axis=2), resh(xc + ex).max(axis=2),
+                                      resh(yc - ey).min(axis=2), resh(yc + ey).max(axis=2))
         # Rectangle parameters as one row per (obstacle, chunk), gathered with a single take;
         # padded samples get half-width -inf so that they never count as inside.
         stack = np.stack([xc, yc, c, s, ar, br], axis=1)  # (O, 6, Tpad)
@@ -137,7 +149,8 @@ class Objective:
             stack.reshape(n_obs, 6, n_chunks, _CHUNK).transpose(0, 2, 1, 3)).reshape(-1, 6, _CHUNK)
         # Chunk bounding rectangles of a path: for linear splines the positions at the chunk's
         # ends and at the knots inside it bound every sample (the path is straight between
-        # them); otherwise all of the chunk's samples are used.
+        # them), up to rounding, which a pad covers; otherwise all of the chunk's samples are
+        # used.  Laid out (m, chunks) so that the bound is m - 1 elementwise min/max.
         self._bound_m = None
         path, t_pad = self.path, self._t_pad
         if self._basis_t is not None and getattr(path, "degree", None) == 1:
@@ -148,7 +161,8 @@ class Objective:
             times = np.array([np.concatenate([[lo, hi], v, np.full(m - 2 - len(v), hi)])
                               for lo, hi, v in zip(first, last, inner, strict=True)])
             self._bound_m = m
-            self._basis_bound = np.ascontiguousarray(path.linear_basis(times.ravel()).T)
+            self._start_col = np.asarray(path.start, dtype=float).reshape(2, 1)
+            self._basis_bound = np.ascontiguousarray(path.linear_basis(times.T.ravel()).T)
 
     def _wait(self):
         """Samples of the wait at the goal inside a safe set, and the largest value there."""
@@ -226,51 +240,103 @@ class Objective:
     def collisions(self, x):
         """Collision function CF ``(P,)``: samples inside any safe set (``f > 0``), the wait
         at the goal included."""
-        px, py, coef = self._xy(self.path.check_x(x))
-        return self._collisions(coef, px, py)
+        x = self.path.check_x(x)
+        px, py, coef = self._xy(x)
+        return self._cached_collisions(x, coef, px, py)
 
-    def _chunk_bounds(self, coef, px, py):
-        """Bounding rectangle of each path chunk: four arrays ``(P, 1, chunks)``."""
-        P, n_chunks = px.shape[0], self.n_chunks
-        if self._bound_m is not None:
-            sx, sy = self.path.start
-            bx = (coef[:, 0] @ self._basis_bound).reshape(P, n_chunks, self._bound_m) + sx
-            by = (coef[:, 1] @ self._basis_bound).reshape(P, n_chunks, self._bound_m) + sy
+    def _cached_collisions(self, x, coef, px, py):
+        """:meth:`_collisions`, remembering CF per path: a GA evaluates many children equal to
+        an earlier individual (crossover of equal parents, mutations that found no feasible
+        step; about 40 % of the paper's calls), and CF is the expensive part.
+
+        CF is a function of the path's sampled positions only (the broad phase is exact),
+        so a remembered count is the count; ``x`` is the key, bit for bit.
+        """
+        cache = self._cf_cache
+        if cache is None:
+            return self._collisions(coef, px, py)
+        keys = [row.tobytes() for row in x]
+        get = cache.get
+        cf = np.array([get(k, -1) for k in keys], dtype=np.int64)
+        miss = np.flatnonzero(cf < 0)
+        if miss.size == len(keys):
+            cf = self._collisions(coef, px, py)
+        elif miss.size:
+            cf[miss] = self._collisions(coef, px, py, miss)
         else:
-            bx, by = px.reshape(P, n_chunks, _CHUNK), py.reshape(P, n_chunks, _CHUNK)
-        return (bx.min(axis=2)[:, None], bx.max(axis=2)[:, None],
-                by.min(axis=2)[:, None], by.max(axis=2)[:, None])
+            return cf
+        if len(cache) + miss.size > _CF_CACHE_SIZE:
+            cache.clear()
+        for i in miss.tolist():
+            cache[keys[i]] = int(cf[i])
+        return cf
 
-    def _collisions(self, coef, px, py):
-        P, n_chunks = px.shape[0], self.n_chunks
+    def _chunk_bounds(self, coef, px, py, which):
+        """Bounding rectangle of each chunk of the paths ``which`` (all if None): four arrays
+        ``(P, chunks)``."""
+        n_chunks = self.n_chunks
+        if self._bound_m is not None:
+            if which is not None:
+                coef = coef[which]
+            P, m = coef.shape[0], self._bound_m
+            # Both axes in one product: rows (path, axis), then (m, chunks) per row.
+            pos = (np.ascontiguousarray(coef).reshape(2 * P, -1) @ self._basis_bound).reshape(
+                P, 2, m, n_chunks)
+            # The samples are the same sums as these positions, with other weights: each is
+            # within a few ulps of the path's exact position.  The pad (far more than
+            # rounding, far less than anything geometric) makes the bound hold for them.
+            start = self._start_col
+            pad = _BOUND_PAD * (1.0 + float(np.abs(coef).max()) * coef.shape[2]
+                                + float(np.abs(start).max()))
+            lo = pos.min(axis=2)
+            lo += start - pad
+            hi = pos.max(axis=2)
+            hi += start + pad
+            return lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]
+        if which is not None:
+            px, py = px[which], py[which]
+        bx, by = px.reshape(-1, n_chunks, _CHUNK), py.reshape(-1, n_chunks, _CHUNK)
+        return bx.min(axis=2), bx.max(axis=2), by.min(axis=2), by.max(axis=2)
+
+    def _collisions(self, coef, px, py, which=None):
+        """CF of the paths ``which`` (indices into the rows of ``px``; all if None)."""
+        n_chunks = self.n_chunks
+        P = px.shape[0] if which is None else which.size
         if self.grid.xc.shape[0] == 0:
             return np.full(P, self.wait_collisions, dtype=np.int64)
-        xmin, xmax, ymin, ymax = self._chunk_bounds(coef, px, py)
-        near = ((xmax >= self._ob_xmin) & (xmin <= self._ob_xmax)
-                & (ymax >= self._ob_ymin) & (ymin <= self._ob_ymax))  # (P, O, chunks)
-        # Order (path, chunk, obstacle), so that one sample's obstacles are adjacent.
-        pi, ci, oi = np.nonzero(near.transpose(0, 2, 1))
+        # Ordered (path, chunk, obstacle), so that one sample's obstacles are adjacent.
+        pi, ci, oi = self._broad.pairs(*self._chunk_bounds(coef, px, py, which))
         if pi.size == 0:
             return np.full(P, self.wait_collisions, dtype=np.int64)
-        rows = pi * n_chunks + ci
-        bx = px.reshape(P * n_chunks, _CHUNK).take(rows, axis=0)
-        by = py.reshape(P * n_chunks, _CHUNK).take(rows, axis=0)
-        blk = self._blocks.take(oi * n_chunks + ci, axis=0)  # (n, 6, CHUNK)
-        bx -= blk[:, 0]
-        by -= blk[:, 1]
-        u = bx * blk[:, 2]
-        u += by * blk[:, 3]
-        by *= blk[:, 2]
-        bx *= blk[:, 3]
-        by -= bx  # v
-        np.abs(u, out=u)
-        np.abs(by, out=by)
-        inside = (u < blk[:, 4]) & (by < blk[:, 5])
-        if self.safe_set.refines:
-            self._refine(inside, px, py, rows, ci, oi, blk, P * n_chunks)
+        rows = (pi if which is None else which[pi]) * n_chunks + ci  # rows of px's chunks
+        n_rows = px.shape[0] * n_chunks
+        px_rows, py_rows = px.reshape(n_rows, _CHUNK), py.reshape(n_rows, _CHUNK)
+        block = oi * n_chunks + ci
+        inside = np.empty((rows.size, _CHUNK), dtype=bool)
+        # In batches of pairs, so that the gathered rectangles stay in cache (many obstacles).
+        for lo in range(0, rows.size, _NARROW_BATCH):
+            sl = slice(lo, lo + _NARROW_BATCH)
+            r = rows[sl]
+            bx = px_rows.take(r, axis=0)
+            by = py_rows.take(r, axis=0)
+            blk = self._blocks.take(block[sl], axis=0)  # (n, 6, CHUNK)
+            bx -= blk[:, 0]
+            by -= blk[:, 1]
+            u = bx * blk[:, 2]
+            u += by * blk[:, 3]
+            by *= blk[:, 2]
+            bx *= blk[:, 3]
+            by -= bx  # v
+            np.abs(u, out=u)
+            np.abs(by, out=by)
+            ins = inside[sl]
+            np.less(u, blk[:, 4], out=ins)
+            ins &= by < blk[:, 5]
+            if self.safe_set.refines:
+                self._refine(ins, px, py, r, ci[sl], oi[sl], blk, n_rows)
         # One bit per sample; OR over the obstacles of a chunk, then count the bits.
         bits = np.packbits(inside, axis=1, bitorder="little").view(_BITS)[:, 0]
-        start = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+        start = np.flatnonzero(np.concatenate(([True], rows[1:] != rows[:-1])))
         union = np.bitwise_or.reduceat(bits, start)
         counts = np.bincount(pi[start], weights=np.bitwise_count(union), minlength=P)
         return counts.astype(np.int64) + self.wait_collisions
@@ -292,7 +358,7 @@ class Objective:
         or ``length + CF`` / ``arrival time + CF`` (``cost``), plus the speed penalty."""
         x = self.path.check_x(x)
         px, py, coef = self._xy(x)
-        cf = self._collisions(coef, px, py)
+        cf = self._cached_collisions(x, coef, px, py)
         # A linear family's length from the coefficients already computed, if it can.
         by_coef = getattr(self.path, "length_of_coefficients", None)
         length = (lambda: by_coef(coef)) if by_coef and coef is not None else \
