@@ -462,8 +462,10 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     a = np.array([o.a for o in obs])
     b = np.array([o.b for o in obs])
     a_min, a_max, rho = np.minimum(a, b), np.maximum(a, b), np.hypot(bounds[0], bounds[1])
-    # A batch of one run (and every run sliced in time) is evaluated exactly throughout.
-    exact = n_runs == 1
+    # A batch of one run (and every run sliced in time) is evaluated exactly throughout, and
+    # so is every batch when exact curves are asked for (per sample, the pairs that can be
+    # its maximum, then per run the centre-distance bounds: the exact study as it was).
+    exact = n_runs == 1 or tol == np.inf
 
     def broad_phase(sl):
         """Nominal centres and rotations (O, 3, T), the round-off allowance and the pairs
