@@ -71,10 +71,16 @@ def test_safe_sets_nest_box_hull_exact(a, b, theta, h, k, tb, seed):
 @given(axis, axis, angle, offset, offset, bound)
 def test_radial_functions_contain_the_exact_set(a, b, theta, h, k, tb):
     psi = np.linspace(-np.pi, np.pi, 181)
-    _, true_high = uncertain_set_radius(psi, a, b, theta, h, k, tb, rtol=1e-6)
-    true_low, _ = uncertain_set_radius(psi, a, b, theta, h, k, tb, rtol=1e-6)
     rho = {s: safe_set_radius(psi, a, b, theta, h, k, tb, s) for s in SAFE_SETS}
-    assert np.all(rho["exact"] >= true_low * (1 - 1e-9))
+    # The exact set's radius is at most a bracket's upper end, so where a coarse bracket's
+    # upper end is already inside the exact safe set, containment is proven.  The other
+    # directions get the fine bracket and are checked against its attained radius.  (The
+    # branch and bound grows ~1.4x per halving: for a thin ellipse with no offset on one
+    # axis rtol=1e-6 on all 181 directions takes 20 s, on the few open ones 2 s.)
+    _, coarse_high = uncertain_set_radius(psi, a, b, theta, h, k, tb, rtol=1e-4)
+    open_dirs = rho["exact"] < coarse_high
+    true_low, _ = uncertain_set_radius(psi[open_dirs], a, b, theta, h, k, tb, rtol=1e-6)
+    assert np.all(rho["exact"][open_dirs] >= true_low * (1 - 1e-9))
     assert np.all(rho["box"] >= rho["hull"] - 1e-12)
     assert np.all(rho["hull"] >= rho["exact"] - 1e-12)
 
