@@ -114,8 +114,10 @@ def test_closed_form_matches_brute_force_1200_cases():
     assert ((a > b) & (tb < np.pi / 2)).sum() > 100 and ((a < b) & (tb < np.pi / 2)).sum() > 100
     a_rb, b_rb = uncertain_box(a, b, theta, h, k, tb)
     # Direct maximisation of x_eR, y_eR over p, theta_U and the offset corners: a grid, then
-    # pattern searches from several starts (derivation.brute_force_box; no closed form).
-    brute = brute_force_box(a, b, theta, h, k, tb, n_p=128, n_t=65)
+    # pattern searches from several starts (derivation.brute_force_box; no closed form).  30
+    # refinement steps (of the default 40, three quarters of the time) already reach the
+    # closed form to 2.2e-16 on every case here, as 40 do.
+    brute = brute_force_box(a, b, theta, h, k, tb, n_p=128, n_t=65, n_zoom=30)
     for closed, found in ((a_rb, brute.a_rb), (b_rb, brute.b_rb)):
         assert np.all(closed >= found * (1 - 1e-13)), "closed form below an attained value"
         np.testing.assert_allclose(found, closed, rtol=1e-6)
@@ -251,14 +253,19 @@ def test_area_bracket_and_figure1_conservativeness():
     tight = uncertain_set_area(*FIG1, rtol=1e-6)
     assert tight.lower <= est.upper and est.lower <= tight.upper
     assert tight.area == pytest.approx(est.area, rel=1e-10)
-    # Against Monte Carlo with the membership test (independent of the area integral).
+    # Against Monte Carlo with the membership test (independent of the area integral), on
+    # points uniform in the uncertain box, which holds the set: 86% of it is the set (69% of
+    # the world AABB), so 90,000 points give a smaller standard error (1.42e-3 of the area)
+    # than 200,000 in the AABB did (1.51e-3), at a fifth of the cost.
     rng = np.random.default_rng(0)
-    hx, hy = world_aabb(*FIG1)
-    n = 200_000
-    x, y = rng.uniform(-hx, hx, n), rng.uniform(-hy, hy, n)
-    frac = in_uncertain_set(x, y, *FIG1).mean()
-    mc = frac * 4 * hx * hy
-    se = 4 * hx * hy * np.sqrt(frac * (1 - frac) / n)
+    a_rb, b_rb = uncertain_box(*FIG1)
+    n = 90_000
+    u, v = rng.uniform(-a_rb, a_rb, n), rng.uniform(-b_rb, b_rb, n)
+    c, s = np.cos(FIG1[2]), np.sin(FIG1[2])
+    frac = in_uncertain_set(u * c - v * s, u * s + v * c, *FIG1).mean()
+    mc = frac * 4 * a_rb * b_rb
+    se = 4 * a_rb * b_rb * np.sqrt(frac * (1 - frac) / n)
+    assert se < 1.5e-3 * est.area
     assert abs(mc - est.area) < 4 * se
     cons = conservativeness(*FIG1)
     assert cons.box_ratio == pytest.approx(1.18196, abs=2e-5)
