@@ -1,25 +1,73 @@
-"""python -m ellipse_planner: figures, plan, and one-line errors."""
+"""python -m ellipse_planner: figures, plan, and one-line errors.
 
+Most tests call ``main(argv)`` in this process: the same parser and code as the command, a
+second faster each.  A few run ``python -m ellipse_planner`` in a fresh process, for what only a
+process shows: its exit status and that nothing else reaches its stdout or stderr.
+"""
+
+import json
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from ellipse_planner import Objective, paper_scenario
 from ellipse_planner.cli import main
+from ellipse_planner.studies.reproduction import README_MARKERS
+
+# What `figures` writes: the paper's figures with a PDF copy, the path and its animation, the
+# three safe sets side by side, and the reproduction table.
+FIGURE_FILES = {
+    "fig1_bounding_box.png", "fig1_bounding_box.pdf",
+    "fig2_obstacle_function.png", "fig2_obstacle_function.pdf",
+    "fig3_monte_carlo_500.png", "fig3_monte_carlo_500.pdf",
+    "fig_path.png", "fig_path.pdf",
+    "path_animation.gif", "fig_beyond_box.png", "reproduction.md",
+}
+MAGIC = {".png": b"\x89PNG\r\n\x1a\n", ".pdf": b"%PDF-", ".gif": b"GIF8",
+         ".md": b"Reproduction (paper vs ours)"}
 
 
-def test_figures_command_writes_figure1(tmp_path):
+def _main(capsys, *argv):
+    """``main(argv)``'s exit status (argparse's SystemExit included), stdout and stderr."""
+    try:
+        status = main(list(argv))
+    except SystemExit as exc:
+        status = exc.code
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "ellipse_planner", *args], capture_output=True,
+                          text=True, env={"MPLBACKEND": "Agg", "PATH": ""})
+
+
+def test_figures_command_writes_every_figure_and_the_table(tmp_path, capsys):
+    # The one run of the whole command (every figure is drawn, ~10 s); the figure functions'
+    # own tests draw from cheaper data.
     out = tmp_path / "figs"
-    proc = subprocess.run([sys.executable, "-m", "ellipse_planner", "figures", "--out", str(out)],
-                          capture_output=True, text=True, env={"MPLBACKEND": "Agg", "PATH": ""})
-    assert proc.returncode == 0, proc.stderr
-    png = out / "fig1_bounding_box.png"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert png.stat().st_size > 20_000
-    assert "fig1_bounding_box.png" in proc.stderr
-    # every file was renamed into place: no temporary file is left
-    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+    start, end = README_MARKERS
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{start}\nold table\n{end}\noutro\n", encoding="utf-8")
+    status, stdout, err = _main(capsys, "figures", "--out", str(out), "--readme", str(readme))
+    assert status == 0, err
+    # every file, renamed into place: no temporary file is left
+    assert {p.name for p in out.iterdir()} == FIGURE_FILES
+    for name in FIGURE_FILES:
+        path = out / name
+        assert path.read_bytes().startswith(MAGIC[path.suffix]), name
+        logged = f"wrote {path.with_suffix('.png')} and its .pdf" if name.endswith(".pdf") \
+            else f"wrote {path}"
+        assert logged in err, name
+    assert (out / "fig1_bounding_box.png").stat().st_size > 20_000
+    # the table on stdout is the one in reproduction.md and the one spliced into the README
+    table = "\n".join(line for line in stdout.splitlines() if line.startswith("|"))
+    assert table.count("\n") >= 5
+    assert table in (out / "reproduction.md").read_text(encoding="utf-8")
+    assert readme.read_text(encoding="utf-8") == f"intro\n{start}\n{table}\n{end}\noutro\n"
 
 
 def test_figures_to_an_unwritable_place_is_a_one_line_error(tmp_path, capsys):
@@ -30,14 +78,8 @@ def test_figures_to_an_unwritable_place_is_a_one_line_error(tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("error:")
 
 
-def _run(*args):
-    return subprocess.run([sys.executable, "-m", "ellipse_planner", *args], capture_output=True,
-                          text=True, env={"MPLBACKEND": "Agg", "PATH": ""})
-
-
 def test_plan_json_is_one_object_with_the_contract_keys():
-    import json
-
+    # In a process of its own: stdout holds the JSON line and nothing else.
     proc = _run("plan", "--scenario", "paper", "--seed", "3", "--json")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
@@ -47,32 +89,25 @@ def test_plan_json_is_one_object_with_the_contract_keys():
                 "nit", "nfev", "seconds"):
         assert key in out
     assert out["certified"] is True and out["collisions"] == 0 and len(out["x"]) == 6
-
-    import numpy as np
-
-    from ellipse_planner import Objective, paper_scenario
-
     assert out["fun"] == Objective(paper_scenario())(np.array(out["x"])[None])[0]
 
 
-def test_plan_human_summary_and_progress_on_stderr():
-    proc = _run("plan", "--seed", "1")
-    assert proc.returncode == 0
-    assert proc.stdout.startswith("success: certified")
-    assert "generation 25: best fitness" in proc.stderr
+def test_plan_human_summary_and_progress_on_stderr(capsys):
+    status, out, err = _main(capsys, "plan", "--seed", "1")
+    assert status == 0
+    assert out.startswith("success: certified")
+    assert "generation 25: best fitness" in err
 
 
-def test_plan_scenario_file_and_overrides(tmp_path):
-    import json
-
+def test_plan_scenario_file_and_overrides(capsys):
     toml = Path(__file__).parents[1] / "examples" / "paper.toml"
-    proc = _run("plan", "--scenario", str(toml), "--h", "0.01", "--k", "0.01",
-                "--theta-bound-deg", "5", "--seed", "0", "--json")
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["certified"] is True
+    status, out, err = _main(capsys, "plan", "--scenario", str(toml), "--h", "0.01", "--k",
+                             "0.01", "--theta-bound-deg", "5", "--seed", "0", "--json")
+    assert status == 0, err
+    assert json.loads(out)["certified"] is True
 
 
-@pytest.mark.parametrize("args, fragment", [
+BAD_ARGUMENTS = [
     (("plan", "--h", "-1"), "--h"),
     (("plan", "--k", "abc"), "--k"),
     (("plan", "--theta-bound-deg", "nan"), "--theta-bound-deg"),
@@ -80,16 +115,19 @@ def test_plan_scenario_file_and_overrides(tmp_path):
     (("plan", "--scenario", "missing.toml"), "missing.toml: no such file"),
     (("plan", "--bogus"), "unrecognized arguments"),
     (("frobnicate",), "invalid choice"),
-])
-def test_bad_arguments_give_one_line_errors(args, fragment):
-    proc = _run(*args)
-    assert proc.returncode == 2
-    err = proc.stderr.strip().splitlines()
+]
+
+
+@pytest.mark.parametrize("args, fragment", BAD_ARGUMENTS)
+def test_bad_arguments_give_one_line_errors(capsys, args, fragment):
+    status, out, err = _main(capsys, *args)
+    assert status == 2
+    err = err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and fragment in err[0]
-    assert proc.stdout == ""
+    assert out == ""
 
 
-@pytest.mark.parametrize("text, fragment", [
+BAD_SCENARIOS = [
     ("horizon = 10\n[domain\n", "invalid TOML"),
     ("horizon = -1\nstart = [0, 0]\ngoal = [1, 1]\n[domain]\nxmin = 0\nxmax = 1\nymin = 0\n"
      "ymax = 1\n", "horizon"),
@@ -97,11 +135,27 @@ def test_bad_arguments_give_one_line_errors(args, fragment):
      "ymax = 1\n", "goal"),
     ("horizon = 10\nstart = [0, 0]\ngoal = [1, 1]\ncolour = 'red'\n[domain]\nxmin = 0\n"
      "xmax = 1\nymin = 0\nymax = 1\n", "colour"),
-])
-def test_bad_scenario_files_give_one_line_errors(tmp_path, text, fragment):
+]
+
+
+@pytest.mark.parametrize("text, fragment", BAD_SCENARIOS)
+def test_bad_scenario_files_give_one_line_errors(tmp_path, capsys, text, fragment):
     bad = tmp_path / "bad.toml"
     bad.write_text(text)
-    proc = _run("plan", "--scenario", str(bad))
+    status, out, err = _main(capsys, "plan", "--scenario", str(bad))
+    assert status == 2
+    err = err.strip().splitlines()
+    assert len(err) == 1 and str(bad) in err[0] and fragment in err[0], err
+
+
+@pytest.mark.parametrize("args, fragment", [
+    BAD_ARGUMENTS[0],  # argparse's own error, its exit status
+    BAD_ARGUMENTS[-1],  # a bad subcommand, from the top-level parser
+    BAD_ARGUMENTS[4],  # a scenario file that is not there: main returns 2
+], ids=["option", "command", "scenario"])
+def test_bad_arguments_exit_2_from_the_process(args, fragment):
+    proc = _run(*args)
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
-    assert len(err) == 1 and str(bad) in err[0] and fragment in err[0], err
+    assert len(err) == 1 and err[0].startswith("error:") and fragment in err[0]
+    assert proc.stdout == ""
