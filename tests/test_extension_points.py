@@ -54,15 +54,14 @@ def disc():
     del SAFE_SETS["disc"]
 
 
-def test_a_new_safe_set_plans_and_certifies(disc):
+def test_a_new_safe_set_plans_and_certifies(disc, paper_plan):
     sc = paper_scenario()
     assert get_safe_set("disc") is disc and "disc" in SAFE_SETS
     res = plan(sc, rng=0, safe_set="disc")
     assert res.safe_set == "disc" and res.certified
     assert certify(sc, res.x, safe_set="disc").certified
     # The disc is larger than the box, so the path keeps farther away than the box's.
-    box = plan(sc, rng=0)
-    assert res.path_length > box.path_length
+    assert res.path_length > paper_plan.path_length
     # Every obstacle value is the disc's: positive exactly inside the disc.
     obj = Objective(sc, safe_set="disc")
     pos = obj.positions(res.x)[0]

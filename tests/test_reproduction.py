@@ -64,11 +64,11 @@ def test_objective_timing_is_a_positive_number_of_milliseconds():
     assert 0 < ms < 1e3
 
 
-def test_continuous_maximum_is_above_every_sample_and_matches_a_fine_grid():
-    from ellipse_planner import Objective, paper_scenario, plan
+def test_continuous_maximum_is_above_every_sample_and_matches_a_fine_grid(paper_plan):
+    from ellipse_planner import Objective, paper_scenario
 
     sc = paper_scenario()
-    x = plan(sc, rng=0).x
+    x = paper_plan.x
     obj = Objective(sc)
     f_max, t_max = obj.continuous_maximum(x)
     sampled = obj.obstacle_function(x[None])[0]

@@ -1,8 +1,6 @@
 """Safe sets beyond the box: containment, nesting, the objective's pruning, certify, plan."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -24,6 +22,7 @@ from ellipse_planner import (
     uncertain_set_area,
     uncertain_set_radius,
 )
+from ellipse_planner.cli import main
 from ellipse_planner.paths import SplinePath
 from ellipse_planner.safe_sets import (
     SAFE_SETS,
@@ -110,10 +109,10 @@ def test_box_safe_set_value_is_the_objectives_box_value():
 
 @pytest.mark.parametrize("safe_set", ["hull", "exact"])
 @pytest.mark.parametrize("margin", [0.0, 0.004])
-def test_pruned_collisions_match_the_full_margin_function(safe_set, margin):
+def test_pruned_collisions_match_the_full_margin_function(paper_plan, safe_set, margin):
     sc = paper_scenario()
     rng = np.random.default_rng(1)
-    near = plan(sc, rng=0).x + 0.02 * rng.standard_normal((150, 6))
+    near = paper_plan.x + 0.02 * rng.standard_normal((150, 6))
     x = np.r_[rng.uniform(0, 1, (150, 6)), np.clip(near, 0, 0.999)]
     obj = Objective(sc, safe_set=safe_set, margin=margin)
     box = Objective(sc, margin=margin)
@@ -145,7 +144,7 @@ def hull_plan():
     return plan(paper_scenario(), rng=0, safe_set="hull")
 
 
-def test_plan_against_the_hull_is_certified_shorter_and_cuts_the_boxes(hull_plan):
+def test_plan_against_the_hull_is_certified_shorter_and_cuts_the_boxes(hull_plan, paper_plan):
     sc = paper_scenario()
     res = hull_plan
     assert res.success and res.certified and res.safe_set == "hull" and res.collisions == 0
@@ -153,7 +152,7 @@ def test_plan_against_the_hull_is_certified_shorter_and_cuts_the_boxes(hull_plan
     assert _dense_max(sc, res.x, "hull") < 0
     # Against the paper's boxes the same path is not clear: the gain is real.
     assert not certify(sc, res.x).certified
-    assert res.fun < 0.95 * plan(sc, rng=0).fun
+    assert res.fun < 0.95 * paper_plan.fun
     assert res.fun == Objective(sc, safe_set="hull")(res.x[None])[0]
 
 
@@ -194,17 +193,15 @@ def test_plan_exact_is_certified():
     assert _dense_max(sc, res.x, "exact") < 0
 
 
-def test_cli_plan_with_safe_set_hull():
-    proc = subprocess.run([sys.executable, "-m", "ellipse_planner", "plan", "--seed", "0",
-                           "--safe-set", "hull", "--json"], capture_output=True, text=True,
-                          env={"MPLBACKEND": "Agg", "PATH": ""})
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
+def test_cli_plan_with_safe_set_hull(capsys):
+    # In this process: the command's exit status from a process is tested in test_cli.py.
+    assert main(["plan", "--seed", "0", "--safe-set", "hull", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
     assert out["certified"] and out["safe_set"] == "hull"
     assert out["fun"] == Objective(paper_scenario(), safe_set="hull")(np.array([out["x"]]))[0]
-    bad = subprocess.run([sys.executable, "-m", "ellipse_planner", "plan", "--safe-set", "disk"],
-                         capture_output=True, text=True, env={"MPLBACKEND": "Agg", "PATH": ""})
-    assert bad.returncode == 2 and bad.stderr.startswith("error:")
+    with pytest.raises(SystemExit) as bad:
+        main(["plan", "--safe-set", "disk"])
+    assert bad.value.code == 2 and capsys.readouterr().err.startswith("error:")
 
 
 def test_n_starts_keeps_the_first_start_and_returns_the_best():
