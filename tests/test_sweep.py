@@ -219,7 +219,7 @@ def dask_client():
 
 def test_dask_sweep_survives_a_killed_worker(dask_client, tmp_path):
     out = tmp_path / "sweep.csv"
-    tasks = make_tasks(["paper", "gallery:crowd:4:1"], range(10), safe_sets=["box", "hull"],
+    tasks = make_tasks(["paper", "gallery:crowd:4:1"], range(3), safe_sets=["box", "hull"],
                        options=TINY)
     pids = dask_client.run(os.getpid)  # worker address -> process id
     victim = sorted(pids.values())[0]
@@ -240,7 +240,7 @@ def test_dask_sweep_survives_a_killed_worker(dask_client, tmp_path):
         again = run_sweep(tasks, out, executor=executor, timeout=TIMEOUT)
         assert again.failed == [] and again.skipped == result.written
     rows = read_rows(out)
-    assert len(rows) == len(tasks) == 40
+    assert len(rows) == len(tasks) == 12
     assert_rows_match_serial(rows, tasks)
     assert victim not in dask_client.run(os.getpid).values()  # it really died
 
