@@ -321,21 +321,22 @@ def test_a_billion_runs_are_refused_before_any_work(capsys):
     assert status == 2 and "must be at most 10000000" in _one_error_line(err)
 
 
-PROGRESS_LINE = re.compile(r"^(robust|nominal) path: (\d+)/1200 runs, \d+ s, about \d+ s left$")
+# 1001 runs: batches of 500, 500 and 1 (three reports, as 1200 gave), a sixth cheaper.
+PROGRESS_LINE = re.compile(r"^(robust|nominal) path: (\d+)/1001 runs, \d+ s, about \d+ s left$")
 
 
 @pytest.mark.parametrize("json_mode", [False, True], ids=["human", "json"])
 def test_robustness_reports_progress_on_stderr(capsys, json_mode):
-    status, out, err = _cli(capsys, "robustness", "--runs", "1200",
+    status, out, err = _cli(capsys, "robustness", "--runs", "1001",
                             *(["--json"] if json_mode else []))
     assert status == 0, err
     if json_mode:
-        assert _strict_json(out)["runs"] == 1200  # stdout holds the result and nothing else
+        assert _strict_json(out)["runs"] == 1001  # stdout holds the result and nothing else
     progress = [m.groups() for m in map(PROGRESS_LINE.match, err.splitlines()) if m]
     for label in ("robust", "nominal"):
         done = [int(n) for who, n in progress if who == label]
         # the first batch (a first estimate of the time left), the last, in order
-        assert done[0] == 500 and done[-1] == 1200 and done == sorted(done), err
+        assert done[0] == 500 and done[-1] == 1001 and done == sorted(done), err
     assert len(progress) == len(err.splitlines()) - (0 if json_mode else 3), err
 
 
