@@ -16,8 +16,12 @@ $(STAMP): environment.lock pyproject.toml
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+# Two pytest-xdist workers; --dist loadscope keeps each notebook's cells (and each test
+# module) on one worker, so a notebook runs top to bottom in one kernel.  JOBS=0: one process.
+JOBS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest tests notebooks --nbval-lax -p no:cacheprovider
+	$(BIN)/python -m pytest tests notebooks --nbval-lax -p no:cacheprovider \
+	    -n $(JOBS) $(if $(filter 0,$(JOBS)),,--dist loadscope)
 
 # The notebooks' sliders in JupyterLab, driven by Playwright in Debian's headless Chromium
 # (tests/browser; screenshots in test-artifacts/browser/). Installs Chromium when it is missing.
