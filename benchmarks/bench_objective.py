@@ -1,6 +1,6 @@
 """Speed of one evaluation of the paper objective, ours against a plain numpy reference.
 
-What is timed: one call ``Objective(paper_scenario(), dt=0.01)(X)`` for a population ``X``
+What is timed: one call ``Objective(paper_scenario(), dt=0.01, cache=False)(X)`` for a population ``X``
 of 40 paths (701 time samples, 5 obstacles), the paper's fitness ``PL + CF + ||x||`` (§4).
 Two populations:
 
@@ -120,7 +120,7 @@ def _single_thread():
 def main():
     load_before = os.getloadavg()
     sc = paper_scenario()
-    ours = Objective(sc, dt=DT)
+    ours = Objective(sc, dt=DT, cache=False)  # the same X every call: time the computation
     ref = Reference(sc, dt=DT)
     assert ref.t.size == ours.t.size == 701 and len(sc.obstacles) == 5
     pops, good = _populations(sc)

@@ -56,7 +56,7 @@ def main():
     hi = np.nextafter(1.0, 0.0)
     pops = {"random": rng.uniform(0.0, 1.0, (P, 6)),
             "converged": np.clip(centre + SIGMA * rng.standard_normal((P, 6)), 0.0, hi)}
-    objs = {s: Objective(sc, dt=DT, safe_set=s) for s in ("box", "hull", "exact")}
+    objs = {s: Objective(sc, dt=DT, safe_set=s, cache=False) for s in ("box", "hull", "exact")}
     rows = []
     for name, X in pops.items():
         np.testing.assert_allclose(naive_hull(objs["hull"], X), objs["hull"](X), rtol=0,

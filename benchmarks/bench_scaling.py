@@ -20,7 +20,8 @@ What is timed, for each size, in one process:
   ``Objective(sc)``, once);
 - ``certify``: ``certify(sc, x)`` of the straight path on [0, 10] s, median of a few calls
   (it is checked to be certified);
-- ``robustness``: ``robustness(sc, x, runs=500, rng=0, keep_curves=False)``, one call.
+- ``robustness``: ``robustness(sc, x, runs=500, rng=0, keep_curves=False)``, the median of
+  ``ROBUSTNESS_REPEAT`` calls.
   Its memory is bounded (batches of at most ``CHUNK_ELEMENTS`` run-obstacle-sample
   triples, :mod:`ellipse_planner.robustness`), so every size runs all 500 runs; the cap
   ``ROBUSTNESS_BUDGET / n`` on runs (largest runs x obstacles in one call) is kept for
@@ -62,6 +63,7 @@ FIGURE = HERE.parent / "figures" / "fig_scaling.png"
 SIZES = (5, 20, 50, 200, 1000)
 P = 40  # paths per objective call
 RUNS = 500  # Monte-Carlo runs, as in the paper
+ROBUSTNESS_REPEAT = 5  # timed robustness calls per size (median)
 ROBUSTNESS_BUDGET = 500_000  # largest runs x obstacles measured in one call (500 x 1000)
 CLEARANCE = 0.01  # [length] least distance from the straight path to an obstacle's box radius
 STRAIGHT = np.array([2 / 7, 4 / 7, 6 / 7, 2 / 7, 4 / 7, 6 / 7])  # the diagonal, at 7 s
@@ -114,14 +116,21 @@ def measure(n, log):
     log(f"  certify: {c_median * 1e3:.2f} ms ({cert.evaluations} evaluations)")
 
     runs = min(RUNS, ROBUSTNESS_BUDGET // n)
-    tracemalloc.start()
-    t0 = time.perf_counter()
+    # The time: the median of ROBUSTNESS_REPEAT calls (after one untimed), without tracemalloc,
+    # whose bookkeeping slows numpy's allocations; then the peak memory in one traced call.
     rob = robustness(sc, STRAIGHT, runs=runs, rng=0, keep_curves=False)
-    seconds = time.perf_counter() - t0
+    times = []
+    for _ in range(ROBUSTNESS_REPEAT):
+        t0 = time.perf_counter()
+        robustness(sc, STRAIGHT, runs=runs, rng=0, keep_curves=False)
+        times.append(time.perf_counter() - t0)
+    seconds = statistics.median(times)
+    tracemalloc.start()
+    robustness(sc, STRAIGHT, runs=runs, rng=0, keep_curves=False)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    log(f"  robustness: {runs} runs in {seconds:.2f} s (peak {peak / 1e9:.2f} GB), "
-        f"{rob.collided_runs} collided")
+    log(f"  robustness: {runs} runs in {seconds:.2f} s (median of {ROBUSTNESS_REPEAT}; peak "
+        f"{peak / 1e9:.2f} GB), {rob.collided_runs} collided")
     return {
         "obstacles": n,
         "obstacles_drawn": sc.meta["drawn"],
@@ -131,7 +140,7 @@ def measure(n, log):
                     "calls_per_round": c_number, "certified": bool(cert.certified),
                     "evaluations": int(cert.evaluations), "clearance": float(cert.clearance)},
         "robustness": {"runs_measured": runs, "seconds_measured": seconds,
-                       "seconds_500": seconds * RUNS / runs, "capped": runs < RUNS,
+                       "seconds_500": seconds * RUNS / runs, "best_s": min(times), "capped": runs < RUNS,
                        "peak_memory_gb": peak / 1e9, "collided_runs": int(rob.collided_runs),
                        "max_obstacle_function": float(rob.max_obstacle_function)},
     }
@@ -144,7 +153,7 @@ def _table(rows):
         rob = r["robustness"]
         note = f" (est. from {rob['runs_measured']} runs)" if rob["capped"] else ""
         lines.append(f"| {r['obstacles']} | {r['objective']['median_ms']:.2f} ms | "
-                     f"{r['certify']['median_ms']:.1f} ms | {rob['seconds_500']:.2f} s{note} |")
+                     f"{r['certify']['median_ms']:.1f} ms | {rob['seconds_500']:.3f} s{note} |")
     return "\n".join(lines)
 
 
