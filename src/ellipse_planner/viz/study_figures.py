@@ -740,13 +740,7 @@ def plot_safe_set_tradeoff_length(tradeoff, safe_sets=("box", "hull"), *, design
             raise ValueError(f"tradeoff['path_length'][{s!r}] must hold one row per factor")
         line, = ax.plot(factors, np.median(runs, axis=1), "o-", label=f"{s}: median")
         _spread(ax, factors, runs, line.get_color(), s)
-    ax.set_xlabel(f"uncertainty factor (1 = {design}) [-]" if design
-                  else "uncertainty factor on h, k, Θ [-]")
-    ax.set_ylabel("path length PL [length]")
-    ax.set_title("Path length of the same plans", fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return ax
+    return _tradeoff_labels(ax, design, "path length PL [length]", "Path length of the same plans")
 
 
 def plot_safe_set_tradeoff(tradeoff, safe_sets=None, *, design=None, ax=None):
@@ -790,10 +784,16 @@ def plot_safe_set_tradeoff(tradeoff, safe_sets=None, *, design=None, ax=None):
         line, = ax.plot(factors, tradeoff[s], "o-", label=f"{s}: median" if spread else s)
         if spread:
             _spread(ax, factors, tradeoff["fun"][s], line.get_color(), s)
+    return _tradeoff_labels(ax, design, "certified fitness (paper objective)",
+                            "Planning against each safe set as the uncertainty grows")
+
+
+def _tradeoff_labels(ax, design, ylabel, title):
+    """The trade-off plots' axes: the uncertainty factor (``design`` at 1), ``ylabel``."""
     ax.set_xlabel(f"uncertainty factor (1 = {design}) [-]" if design
                   else "uncertainty factor on h, k, Θ [-]")
-    ax.set_ylabel("certified fitness (paper objective)")
-    ax.set_title("Planning against each safe set as the uncertainty grows", fontsize=10)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return ax
