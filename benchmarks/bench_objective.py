@@ -1,7 +1,8 @@
 """Speed of one evaluation of the paper objective, ours against a plain numpy reference.
 
-What is timed: one call ``Objective(paper_scenario(), dt=0.01, cache=False)(X)`` for a population ``X``
-of 40 paths (701 time samples, 5 obstacles), the paper's fitness ``PL + CF + ||x||`` (§4).
+What is timed: one call ``Objective(paper_scenario(), dt=0.01, cache=False)(X)`` (the CF
+cache off: the same ``X`` is evaluated again and again) for a population ``X`` of 40 paths
+(701 time samples, 5 obstacles), the paper's fitness ``PL + CF + ||x||`` (§4).
 Two populations:
 
 - ``random``: uniform in ``[0, 1)^6``, as the GA's first generation;

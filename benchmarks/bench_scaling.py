@@ -140,7 +140,8 @@ def measure(n, log):
                     "calls_per_round": c_number, "certified": bool(cert.certified),
                     "evaluations": int(cert.evaluations), "clearance": float(cert.clearance)},
         "robustness": {"runs_measured": runs, "seconds_measured": seconds,
-                       "seconds_500": seconds * RUNS / runs, "best_s": min(times), "capped": runs < RUNS,
+                       "seconds_500": seconds * RUNS / runs, "best_s": min(times),
+                       "capped": runs < RUNS,
                        "peak_memory_gb": peak / 1e9, "collided_runs": int(rob.collided_runs),
                        "max_obstacle_function": float(rob.max_obstacle_function)},
     }

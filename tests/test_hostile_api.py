@@ -130,6 +130,8 @@ BAD_ROBUSTNESS = [
     ("keep_curves", "no"), ("keep_curves", 1), ("keep_curves", np.array([True, False])),
     ("perturbation", "gaussian"), ("perturbation", None), ("perturbation", ["iid"]),
     ("progress", "print"),
+    ("curve_tolerance", -1e-3), ("curve_tolerance", np.nan), ("curve_tolerance", "1"),
+    ("curve_tolerance", True),
 ]
 
 

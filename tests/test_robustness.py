@@ -261,7 +261,7 @@ def test_one_run_a_batch_and_an_infinite_tolerance_are_exact_everywhere(monkeypa
     assert _assert_matches_reference(res, t, ref, tol=np.inf).all()
 
 
-def test_curve_tolerance_keyword_gives_exact_curves_and_refuses_bad_values(planned):
+def test_curve_tolerance_keyword_gives_exact_curves(planned):
     sc, robust, _ = planned
     t, ref = _reference(sc, X_THROUGH_E2, 20, "constant", 3, 0.02)
     res = robustness(sc, X_THROUGH_E2, runs=20, perturbation="constant", rng=3, dt=0.02,
@@ -272,7 +272,4 @@ def test_curve_tolerance_keyword_gives_exact_curves_and_refuses_bad_values(plann
                        curve_tolerance=0.5)
     np.testing.assert_array_equal(loose.maxima, res.maxima)
     assert _assert_matches_reference(loose, t, ref, tol=0.5).all()
-    for bad, err in ((-1e-3, ValueError), (np.nan, ValueError), ("1", TypeError),
-                     (True, TypeError)):
-        with pytest.raises(err, match="curve_tolerance"):
-            robustness(sc, robust.x, runs=2, curve_tolerance=bad)
+    # Bad values are refused, naming the option: tests/test_hostile_api.py (BAD_ROBUSTNESS).

@@ -77,10 +77,14 @@ def _real_number(name, value, what):
     return float(value)
 
 
-def nonneg_number(name, value):
-    """``value`` as a float, refusing anything but one finite real number >= 0."""
+def nonneg_number(name, value, *, allow_inf=False):
+    """``value`` as a float, refusing anything but one finite real number >= 0 (or
+    ``inf`` too, with ``allow_inf``)."""
     out = _real_number(name, value, "a number >= 0")
-    if not (np.isfinite(out) and out >= 0):
+    if allow_inf:
+        if not out >= 0:  # NaN too
+            raise ValueError(f"{name} must be a number >= 0 or inf (got {value!r})")
+    elif not (np.isfinite(out) and out >= 0):
         raise ValueError(f"{name} must be a finite number >= 0 (got {value!r})")
     return out
 

@@ -72,7 +72,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import check_count, check_rng, check_scenario
+from .checks import check_count, check_rng, check_scenario, nonneg_number
 from .geometry import ellipse_signed_distance, in_uncertain_set
 from .paths import resolve_path, time_grid
 
@@ -213,33 +213,33 @@ def _run(model, drawn, u, j):
     return drawn, None if u is None else u[:, j:j + 1]
 
 
-def _pairs(pos, nominal, a_min, a_max, rho, slack):
+def _pair_bounds(pos, nominal, a_min, a_max, rho):
+    """Run-independent bounds ``(lower, upper)`` ``(O, T)`` on every admissible ellipse's
+    signed distance at each (obstacle, sample): with ``r`` the distance from the robot to the
+    nominal centre, it lies in ``[min(a, b) - r - rho, max(a, b) - r + rho]``, ``rho =
+    hypot(h, k)``."""
+    r = np.hypot(pos[:, 0] - nominal[:, 0], pos[:, 1] - nominal[:, 1])  # (O, T)
+    return (a_min - rho)[:, None] - r, (a_max + rho)[:, None] - r
+
+
+def _pairs(lower, upper, slack):
     """The broad phase: the (obstacle, sample) pairs that can be the maximum at their sample
-    in some run, whatever the offsets.
-
-    With ``r`` the distance from the robot to the nominal centre, every admissible ellipse's
-    signed distance lies in ``[min(a, b) - r - rho, max(a, b) - r + rho]``, ``rho =
-    hypot(h, k)``; a pair whose upper end is below another obstacle's lower end at the same
-    sample is never the maximum there.  Returns the obstacle and sample indices ``(oi, ti)``
-    sorted by sample (every sample keeps at least one pair) and the first pair of each
-    sample."""
-    r = np.hypot(pos[:, 0] - nominal[:, 0], pos[:, 1] - nominal[:, 1])  # (O, T)
-    lower = (a_min[:, None] - rho[:, None] - r).max(axis=0)  # (T,)
-    keep = (a_max[:, None] + rho[:, None] - r) >= lower - slack
+    in some run, whatever the offsets (:func:`_pair_bounds`): a pair whose upper end is below
+    another obstacle's lower end at the same sample is never the maximum there.  Returns the
+    obstacle and sample indices ``(oi, ti)`` sorted by sample (every sample keeps at least
+    one pair) and the first pair of each sample."""
+    keep = upper >= lower.max(axis=0) - slack
     ti, oi = np.nonzero(keep.T)
-    return oi, ti, np.searchsorted(ti, np.arange(pos.shape[0]))
+    return oi, ti, np.searchsorted(ti, np.arange(lower.shape[1]))
 
 
-def _near_pairs(pos, nominal, a_min, a_max, rho, slack, tol):
+def _near_pairs(lower, upper, slack, tol):
     """The broad phase of the whole study: the (obstacle, sample) pairs ``(oi, ti)`` (sorted
-    by sample) whose run-independent upper bound reaches ``min(L, -CURVE_TOLERANCE)``, ``L``
-    the largest run-independent lower bound (below every run's maximum), and at each sample
-    the largest upper bound of the other pairs ``(T,)`` (``-inf`` if none).  ``tol`` is the
-    curves' tolerance (``CURVE_TOLERANCE`` unless the caller asks otherwise)."""
-    r = np.hypot(pos[:, 0] - nominal[:, 0], pos[:, 1] - nominal[:, 1])  # (O, T)
-    upper = (a_max + rho)[:, None] - r
-    low = ((a_min - rho)[:, None] - r).max()
-    near = upper >= min(low, -tol) - slack
+    by sample) whose run-independent upper bound (:func:`_pair_bounds`) reaches ``min(L,
+    -tol)``, ``L`` the largest run-independent lower bound (below every run's maximum), and
+    at each sample the largest upper bound of the other pairs ``(T,)`` (``-inf`` if none).
+    ``tol`` is the curves' tolerance (``CURVE_TOLERANCE`` unless the caller asks otherwise)."""
+    near = upper >= min(lower.max(), -tol) - slack
     ti, oi = np.nonzero(near.T)
     return oi, ti, np.where(near, -np.inf, upper).max(axis=0)
 
@@ -368,16 +368,6 @@ def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack, tol):
     return f
 
 
-def _check_tolerance(value):
-    """``curve_tolerance`` as a float >= 0 (``inf`` allowed: exact curves)."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
-        raise TypeError(f"curve_tolerance must be a number >= 0 or numpy.inf (got {value!r})")
-    tol = float(value)
-    if not tol >= 0:  # NaN too
-        raise ValueError(f"curve_tolerance must be a number >= 0 or numpy.inf (got {value!r})")
-    return tol
-
-
 def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0.01,
                path=None, keep_curves=None, progress=None, curve_tolerance=None):
     """Monte-Carlo study of a path against admissible perturbations of the true ellipses.
@@ -431,7 +421,9 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         raise TypeError(f"keep_curves must be True, False or None (got {keep_curves!r})")
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None (got {progress!r})")
-    tol = _check_tolerance(CURVE_TOLERANCE if curve_tolerance is None else curve_tolerance)
+    tol = nonneg_number("curve_tolerance",
+                        CURVE_TOLERANCE if curve_tolerance is None else curve_tolerance,
+                        allow_inf=True)
     path = resolve_path(scenario, path)
     x = path.check_x(x)
     if x.shape[0] != 1:
@@ -468,18 +460,20 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     exact = n_runs == 1 or tol == np.inf
 
     def broad_phase(sl):
-        """Nominal centres and rotations (O, 3, T), the round-off allowance and the pairs
-        that can be the maximum at their sample (:func:`_pairs`)."""
+        """Nominal centres and rotations (O, 3, T), the round-off allowance, the pairs that
+        can be the maximum at their sample (:func:`_pairs`) and their bounds."""
         nom = np.array([o.nominal(t[sl]) for o in obs])
         scale = np.abs(pos[sl]).max() + np.abs(nom[:, :2]).max() + a_max.max() + rho.max()
         slack = _ROUNDOFF * scale
-        return nom, slack, _pairs(pos[sl], nom, a_min, a_max, rho, slack)
+        bounds_ = _pair_bounds(pos[sl], nom, a_min, a_max, rho)
+        return nom, slack, _pairs(*bounds_, slack), bounds_
 
     if exact:
-        whole = broad_phase(slice(0, T)) if t_step == T else None
+        whole = broad_phase(slice(0, T))[:3] if t_step == T else None
     else:  # t_step == T
-        nom, slack, pairs = broad_phase(slice(0, T))
-        near_o, near_t, rest = _near_pairs(pos, nom, a_min, a_max, rho, slack, tol)
+        nom, slack, pairs, pair_bounds = broad_phase(slice(0, T))
+        near_o, near_t, rest = _near_pairs(*pair_bounds, slack, tol)
+        del pair_bounds
     maxima = np.empty(runs)
     t_max = np.empty(runs)
     env_max = np.full(T, -np.inf)
@@ -494,7 +488,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
             sl = slice(lo, lo + t_step)
             if exact:
                 nom, slack, (oi, ti, starts) = (whole if whole is not None
-                                                else broad_phase(sl))
+                                                else broad_phase(sl)[:3])
             u = (rng.uniform(-1.0, 1.0, size=(3, R, n_obs, t[sl].size))
                  if perturbation == "iid" else None)  # the draws as they always were
             if exact:
