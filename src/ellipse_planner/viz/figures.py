@@ -459,7 +459,9 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     sets side by side, with ``safe_set``'s panel framed.
 
     Each file is written to a temporary file in ``out`` and renamed into place, so that an
-    interrupted run or two runs at once never leave a half-written file.  An empty ``out``
+    interrupted run or two runs at once never leave a half-written file.  No figure carries a
+    date (the PDFs have no CreationDate; the PNGs' only metadata is matplotlib's version), so
+    drawing it again on the same machine writes the same bytes.  An empty ``out``
     is a ValueError; a file or a dangling symbolic link in its place is an OSError.
     """
     import matplotlib.pyplot as plt
@@ -516,8 +518,10 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
             fig = np.ravel(draw())[0].figure
             _write_atomically(path, partial(fig.savefig, dpi=150, bbox_inches="tight"))
             if pdf:
+                # No CreationDate: the same figure gives the same bytes (a clean git status).
                 _write_atomically(path.with_suffix(".pdf"),
-                                  partial(fig.savefig, bbox_inches="tight"))
+                                  partial(fig.savefig, bbox_inches="tight",
+                                          metadata={"CreationDate": None}))
             plt.close(fig)
         log(f"[{i}/{len(jobs)}] wrote {path}" + (" and its .pdf" if pdf else ""))
     log("timing one objective evaluation ...")
