@@ -9,7 +9,6 @@ import pytest
 
 from ellipse_planner.studies.reproduction import (
     README_MARKERS,
-    objective_milliseconds,
     reproduction_rows,
     splice_readme,
 )
@@ -30,6 +29,8 @@ def test_readme_shows_the_committed_reproduction_file():
     # The rows that need no plan are the paper's Figure 1 and its area ratios, as computed.
     assert "| (6.4142, 3.9552) | (6.4142, 3.9552) |" in table
     assert "| 1.1820 (exact area 85.8553) |" in table and "| 1.4545 |" in table
+    # No timing: a regenerated table would differ from run to run (issue 18, item 4).
+    assert " ms |" not in table and "varies with the machine" not in table
 
 
 def test_rows_come_from_the_results_given():
@@ -40,12 +41,11 @@ def test_rows_come_from_the_results_given():
     class Study:
         runs, collided_runs, max_obstacle_function = 300, 7, 0.0021
 
-    rows = reproduction_rows(Planned(), Study(), Study(), objective_ms=1.234, samples=701,
-                             obstacles=5)
+    rows = reproduction_rows(Planned(), Study(), Study(), continuous_max=(-0.00074, 6.386))
     ours = {q: o for q, _, o in rows}
     assert "-0.0123 at t = 4.56 s" in ours.values()
     assert "max 0.0021; 7/300 runs collide" in ours.values()
-    assert "1.5000 / 2.5000" in ours.values() and "1.23 ms" in ours.values()
+    assert "1.5000 / 2.5000" in ours.values() and "-0.00074 at t = 6.386 s" in ours.values()
     assert len(reproduction_rows(Planned(), Study())) == len(rows) - 2
 
 
@@ -55,13 +55,6 @@ def test_splice_replaces_only_the_marked_block():
     assert splice_readme(text, "| new |") == f"intro\n{start}\n| new |\n{end}\noutro\n"
     with pytest.raises(ValueError, match="marker"):
         splice_readme("no markers here", "| x |")
-
-
-def test_objective_timing_is_a_positive_number_of_milliseconds():
-    from ellipse_planner import paper_scenario
-
-    ms = objective_milliseconds(paper_scenario(), repeats=3)
-    assert 0 < ms < 1e3
 
 
 def test_continuous_maximum_is_above_every_sample_and_matches_a_fine_grid(paper_plan):

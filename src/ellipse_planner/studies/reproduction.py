@@ -2,25 +2,22 @@
 
 :func:`reproduction_rows` takes the planned path and the Monte-Carlo studies that
 ``make figures`` computes (:func:`~ellipse_planner.viz.figures.write_figures`) and adds what
-needs no plan: Figure 1's box and its area ratios against the exact uncertain set, and the
-time of one objective evaluation.  The rows are written to ``figures/reproduction.md`` and
-spliced into the README between its ``reproduction`` markers (:func:`splice_readme`), so the
-README never holds a hand-edited copy.
+needs no plan: Figure 1's box and its area ratios against the exact uncertain set.  The rows
+are written to ``figures/reproduction.md`` and spliced into the README between its
+``reproduction`` markers (:func:`splice_readme`), so the README never holds a hand-edited copy.
+No row is a timing (a machine's speed is the benchmarks' business,
+``benchmarks/bench_objective.py``), so regenerating the table leaves ``git status`` clean.
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from ..geometry import conservativeness, uncertain_box
-from ..objective import Objective
 
 __all__ = [
     "FIGURE1",
     "README_MARKERS",
-    "objective_milliseconds",
     "reproduction_rows",
     "splice_readme",
 ]
@@ -34,26 +31,7 @@ README_MARKERS = ("<!-- reproduction table: written by `make figures` -->",
                   "<!-- end of reproduction table -->")
 
 
-def objective_milliseconds(scenario, *, population=40, repeats=200, rng=0):
-    """Median time [ms] of one objective call on ``population`` random paths (paper §4 grid).
-
-    The paths are uniform in the bounds (the GA's first generation); the median over
-    ``repeats`` calls, after one untimed warm-up, keeps the load's spikes out.
-    """
-    obj = Objective(scenario)
-    lo, hi = np.asarray(obj.path.bounds(scenario.domain)).T
-    x = lo + (hi - lo) * np.random.default_rng(rng).random((int(population), lo.size))
-    obj(x)
-    times = []
-    for _ in range(int(repeats)):
-        t0 = time.perf_counter()
-        obj(x)
-        times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times))
-
-
-def reproduction_rows(planned, robust_study, nominal_study=None, *, objective_ms=None,
-                      samples=None, obstacles=None, continuous_max=None):
+def reproduction_rows(planned, robust_study, nominal_study=None, *, continuous_max=None):
     """Rows ``(quantity, paper, ours)`` comparing the paper's reported numbers with ours.
 
     Parameters
@@ -62,10 +40,6 @@ def reproduction_rows(planned, robust_study, nominal_study=None, *, objective_ms
         ``plan(paper_scenario(), ...)``.
     robust_study, nominal_study : RobustnessResult
         The Monte Carlo of the planned path and of the path planned without uncertainty.
-    objective_ms : float, optional
-        :func:`objective_milliseconds`; its row is left out when None.
-    samples, obstacles : int, optional
-        The objective's grid size and obstacle count, for that row's label.
     continuous_max : (float, float), optional
         The continuous-time maximum of the obstacle function and its time
         (:meth:`~ellipse_planner.objective.Objective.continuous_maximum`): a row of its own.
@@ -97,10 +71,6 @@ def reproduction_rows(planned, robust_study, nominal_study=None, *, objective_ms
                      f"{nominal_study.collided_runs}/{nominal_study.runs} runs collide"))
     rows.append(("planned path length PL / fitness PL + CF + ‖[X, Y]‖", "not reported",
                  f"{planned.path_length:.4f} / {planned.fun:.4f}"))
-    if objective_ms is not None:
-        size = "" if samples is None else f", 40 paths × {samples} samples × {obstacles} obstacles"
-        rows.append((f"one objective evaluation{size} (median; varies with the machine)",
-                     "not reported", f"{objective_ms:.2f} ms"))
     return rows
 
 

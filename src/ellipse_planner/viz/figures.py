@@ -22,7 +22,7 @@ from ..geometry import (
     world_aabb,
 )
 from ..paths import resolve_path
-from ..studies.reproduction import FIGURE1, objective_milliseconds, reproduction_rows
+from ..studies.reproduction import FIGURE1, reproduction_rows
 from .tables import format_markdown
 
 __all__ = [
@@ -459,9 +459,9 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     sets side by side, with ``safe_set``'s panel framed.
 
     Each file is written to a temporary file in ``out`` and renamed into place, so that an
-    interrupted run or two runs at once never leave a half-written file.  No figure carries a
-    date (the PDFs have no CreationDate; the PNGs' only metadata is matplotlib's version), so
-    drawing it again on the same machine writes the same bytes.  An empty ``out``
+    interrupted run or two runs at once never leave a half-written file.  No file carries a
+    date or a timing (the PDFs have no CreationDate; the PNGs' only metadata is matplotlib's
+    version), so running it again on the same machine writes the same bytes.  An empty ``out``
     is a ValueError; a file or a dangling symbolic link in its place is an OSError.
     """
     import matplotlib.pyplot as plt
@@ -524,12 +524,8 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
                                           metadata={"CreationDate": None}))
             plt.close(fig)
         log(f"[{i}/{len(jobs)}] wrote {path}" + (" and its .pdf" if pdf else ""))
-    log("timing one objective evaluation ...")
-    obj = Objective(scenario)
     rows = reproduction_rows(planned(), study(), state["nominal"],
-                             objective_ms=objective_milliseconds(scenario),
-                             samples=obj.t.size, obstacles=len(scenario.obstacles),
-                             continuous_max=obj.continuous_maximum(planned().x))
+                             continuous_max=Objective(scenario).continuous_maximum(planned().x))
     table = out / "reproduction.md"
     text = ("Reproduction (paper vs ours), written by `make figures`:\n\n"
             + format_markdown(rows) + "\n")
