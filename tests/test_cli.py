@@ -5,17 +5,22 @@ second faster each.  A few run ``python -m ellipse_planner`` in a fresh process,
 process shows: its exit status and that nothing else reaches its stdout or stderr.
 """
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from ellipse_planner import Objective, paper_scenario
 from ellipse_planner.cli import main
 from ellipse_planner.studies.reproduction import README_MARKERS
+from ellipse_planner.viz.figures import write_figures
 
 # What `figures` writes: the paper's figures with a PDF copy, the path and its animation, the
 # three safe sets side by side, and the reproduction table.
@@ -45,15 +50,26 @@ def _run(*args):
                           text=True, env={"MPLBACKEND": "Agg", "PATH": ""})
 
 
-def test_figures_command_writes_every_figure_and_the_table(tmp_path, capsys):
-    # The one run of the whole command (every figure is drawn, ~10 s); the figure functions'
-    # own tests draw from cheaper data.
-    out = tmp_path / "figs"
+@pytest.fixture(scope="module")
+def figures_run(tmp_path_factory):
+    """The one run of the whole ``figures`` command (every figure is drawn: about 30 s on 2
+    cores at load 3), into a fresh folder and a small README: its exit status, stdout, stderr,
+    folder and README."""
+    tmp = tmp_path_factory.mktemp("figures")
     start, end = README_MARKERS
-    readme = tmp_path / "README.md"
+    readme = tmp / "README.md"
     readme.write_text(f"intro\n{start}\nold table\n{end}\noutro\n", encoding="utf-8")
-    status, stdout, err = _main(capsys, "figures", "--out", str(out), "--readme", str(readme))
-    assert status == 0, err
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        status = main(["figures", "--out", str(tmp / "figs"), "--readme", str(readme)])
+    return SimpleNamespace(status=status, stdout=stdout.getvalue(), err=stderr.getvalue(),
+                           out=tmp / "figs", readme=readme)
+
+
+def test_figures_command_writes_every_figure_and_the_table(figures_run):
+    # The figure functions' own tests draw from cheaper data.
+    run, out = figures_run, figures_run.out
+    assert run.status == 0, run.err
     # every file, renamed into place: no temporary file is left
     assert {p.name for p in out.iterdir()} == FIGURE_FILES
     for name in FIGURE_FILES:
@@ -61,13 +77,29 @@ def test_figures_command_writes_every_figure_and_the_table(tmp_path, capsys):
         assert path.read_bytes().startswith(MAGIC[path.suffix]), name
         logged = f"wrote {path.with_suffix('.png')} and its .pdf" if name.endswith(".pdf") \
             else f"wrote {path}"
-        assert logged in err, name
+        assert logged in run.err, name
     assert (out / "fig1_bounding_box.png").stat().st_size > 20_000
     # the table on stdout is the one in reproduction.md and the one spliced into the README
-    table = "\n".join(line for line in stdout.splitlines() if line.startswith("|"))
+    table = "\n".join(line for line in run.stdout.splitlines() if line.startswith("|"))
     assert table.count("\n") >= 5
     assert table in (out / "reproduction.md").read_text(encoding="utf-8")
-    assert readme.read_text(encoding="utf-8") == f"intro\n{start}\n{table}\n{end}\noutro\n"
+    start, end = README_MARKERS
+    assert run.readme.read_text(encoding="utf-8") == f"intro\n{start}\n{table}\n{end}\noutro\n"
+
+
+def test_figures_written_again_are_the_same_bytes(figures_run, tmp_path):
+    # `make figures` twice leaves `git status` clean (issue 18): no file holds a date or a
+    # timing.  The second run is the figures' whole cost again, the price of checking it.
+    again = tmp_path / "again"
+    write_figures(again, log=lambda msg: None)
+    assert {p.name for p in again.iterdir()} == FIGURE_FILES
+    for name in FIGURE_FILES:
+        assert (again / name).read_bytes() == (figures_run.out / name).read_bytes(), name
+    for path in again.glob("*.pdf"):
+        assert b"/CreationDate" not in path.read_bytes(), path.name
+    for path in again.glob("*.png"):
+        with Image.open(path) as im:
+            assert set(im.text) == {"Software"}, (path.name, im.text)  # matplotlib's version
 
 
 def test_figures_to_an_unwritable_place_is_a_one_line_error(tmp_path, capsys):
