@@ -142,8 +142,15 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e1, 1e3, 1e5), ma
     for each weight ``w`` in turn, where ``f_j`` is the objective's obstacle function (its
     safe sets grown by its margin) at sample ``j``, ``Q_i`` the velocity's control points
     and ``cost`` the objective's (length, or arrival time).  The gradient is analytic in the
-    control points and the arrival time; the obstacle function's spatial gradient is a
-    central difference (``eps`` [length]) at each sample.
+    control points and the arrival time; the obstacle function's spatial gradient is the safe
+    set's ``values_and_gradient``: in closed form for the box, by central differences (step
+    1e-7 [length]) for the hull and the exact set.
+
+    ``maxiter`` caps each weight's L-BFGS-B run, and the penalty's sample sum is not smooth at
+    the sets' corners, so the result is a local improvement whose last digits depend on
+    rounding (the BLAS kernel OpenBLAS picks for the CPU, numpy's SIMD paths): the same seed
+    can give a path a few thousandths longer or shorter on another machine.  Certification
+    does not depend on this (the planner certifies whatever it returns).
 
     Returns
     -------
@@ -170,7 +177,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e1, 1e3, 1e5), ma
         else:
             value, g = path.length_and_gradient(pts)
             grad_pts += g
-        # Obstacles: f_j, and its spatial gradient by central differences.
+        # Obstacles: f_j, and its spatial gradient (the safe set's values_and_gradient).
         # Only the samples before the arrival: afterwards the robot is at the goal whatever
         # x is (the wait is certified at the end like everything else).
         moving = int(np.searchsorted(t, T, side="left"))
