@@ -10,7 +10,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-__all__ = ["LABELS", "find_results", "label", "load_results"]
+import numpy as np
+from scipy.stats import mannwhitneyu
+
+__all__ = ["LABELS", "compare_lengths", "find_results", "label", "lengths", "load_results",
+           "motion_checks"]
 
 #: Table labels of the benchmark's planners.
 LABELS = {"ours": "ours (cubic, certified)", "RRTConnect": "RRTConnect + simplify",
@@ -40,3 +44,99 @@ def load_results(path=None):
     """The benchmark's JSON (``find_results()`` by default) as a dict."""
     path = find_results() if path is None else Path(path)
     return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _runs(results, planner, budget):
+    runs = [r for r in results["runs"] if r["planner"] == planner and r["budget"] == budget]
+    if not runs:
+        raise ValueError(f"planner {planner!r} with budget {budget!r} is not in the results")
+    return runs
+
+
+def lengths(results, planner, budget, *, certified_only=True):
+    """Path lengths of one planner's runs in the benchmark's per-run data.
+
+    Parameters
+    ----------
+    results : dict
+        The benchmark's JSON (:func:`load_results`).
+    planner : str
+        ``"ours"``, ``"RRTConnect"`` or ``"RRTstar"``.
+    budget : float
+        The planner's time budget [s] (``0.0`` for ours).
+    certified_only : bool
+        Keep only the runs whose path ``certify`` accepted (default); else every run that
+        found a path (a colliding path included).
+
+    Returns
+    -------
+    numpy.ndarray
+        The lengths, in seed order.
+    """
+    return np.array([r["length"] for r in _runs(results, planner, budget) if r["success"]
+                     and (r["certify"]["certified"] or not certified_only)], dtype=float)
+
+
+def compare_lengths(results, a=("ours", 0.0), b=("RRTstar", 5.0), *, certified_only=True):
+    """Two planners' lengths side by side: spread and a two-sided Mann-Whitney U test.
+
+    Parameters
+    ----------
+    results : dict
+        The benchmark's JSON (:func:`load_results`).
+    a, b : tuple of (str, float)
+        ``(planner, budget)`` of the two planners.
+    certified_only : bool
+        Passed to :func:`lengths`.
+
+    Returns
+    -------
+    dict
+        ``"a"`` and ``"b"``: each a dict with ``n``, ``min``, ``q1``, ``median``, ``q3``,
+        ``max`` of its lengths; ``"difference"``: median of b minus median of a;
+        ``"u"``: the U statistic of a (``scipy.stats.mannwhitneyu``, two-sided);
+        ``"p"``: its p-value.
+    """
+    la, lb = lengths(results, *a, certified_only=certified_only), lengths(
+        results, *b, certified_only=certified_only)
+    if len(la) == 0 or len(lb) == 0:
+        raise ValueError("both planners need at least one run with a path")
+
+    def spread(x):
+        q = np.percentile(x, [0, 25, 50, 75, 100])
+        return dict(n=len(x), **dict(zip(("min", "q1", "median", "q3", "max"), map(float, q))))
+
+    test = mannwhitneyu(la, lb, alternative="two-sided")
+    sa, sb = spread(la), spread(lb)
+    return {"a": sa, "b": sb, "difference": sb["median"] - sa["median"],
+            "u": float(test.statistic), "p": float(test.pvalue)}
+
+
+def motion_checks(results, planner, budget):
+    """How many motions an OMPL planner checked while planning, and the time per check.
+
+    The motion validator of ``benchmarks/bench_ompl.py`` is a Python callback, so the time
+    per check is Python's, not native OMPL's.
+
+    Parameters
+    ----------
+    results : dict
+        The benchmark's JSON (:func:`load_results`).
+    planner : str
+        ``"RRTConnect"`` or ``"RRTstar"``.
+    budget : float
+        The planner's time budget [s].
+
+    Returns
+    -------
+    checks : numpy.ndarray of int
+        Motion checks during planning (simplifying excluded), in seed order.
+    seconds_per_check : numpy.ndarray
+        Each run's planning time divided by its motion checks [s].
+    """
+    runs = _runs(results, planner, budget)
+    if any("motion_checks" not in r for r in runs):
+        raise ValueError(f"planner {planner!r} records no motion checks")
+    checks = np.array([r["motion_checks"]["plan"] for r in runs], dtype=int)
+    seconds = np.array([r["plan_time"] for r in runs], dtype=float)
+    return checks, seconds / checks

@@ -1,0 +1,90 @@
+"""The OMPL comparison's numbers (notebook 06, benchmarks/README.md, README.md), recomputed
+from the committed per-run data in benchmarks/results_ompl.json."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import mannwhitneyu
+
+from ellipse_planner.studies.sampling_planners import (
+    compare_lengths,
+    lengths,
+    load_results,
+    motion_checks,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH_README = re.sub(r"\s+", " ", (ROOT / "benchmarks" / "README.md").read_text("utf-8"))
+README = re.sub(r"\s+", " ", (ROOT / "README.md").read_text("utf-8"))
+
+
+@pytest.fixture(scope="module")
+def results():
+    return load_results()
+
+
+def test_lengths_keep_certified_runs_unless_asked(results):
+    every = lengths(results, "RRTstar", 5.0, certified_only=False)
+    certified = lengths(results, "RRTstar", 5.0)
+    assert len(every) == 20 and len(certified) == 19  # seed 6 enters a box
+    assert set(certified) < set(every)
+    assert len(lengths(results, "ours", 0.0)) == 20
+    with pytest.raises(ValueError, match="planner 'PRM'"):
+        lengths(results, "PRM", 1.0)
+
+
+def test_compare_lengths_is_scipy_mann_whitney_and_numpy_percentiles(results):
+    c = compare_lengths(results)
+    a, b = lengths(results, "ours", 0.0), lengths(results, "RRTstar", 5.0)
+    ref = mannwhitneyu(a, b, alternative="two-sided")
+    assert c["u"] == ref.statistic and c["p"] == ref.pvalue
+    assert c["a"]["n"] == 20 and c["b"]["n"] == 19
+    assert c["b"]["median"] == pytest.approx(np.median(b))
+    assert c["a"]["q1"] == pytest.approx(np.percentile(a, 25))
+    assert c["difference"] == pytest.approx(np.median(b) - np.median(a))
+    # the numbers the notebook and the READMEs quote
+    assert round(c["b"]["median"], 4) == 1.4414  # RRT* 5 s, certified runs only
+    assert round(c["difference"], 3) == 0.005
+    assert c["p"] < 0.01
+    swapped = compare_lengths(results, a=("RRTstar", 5.0), b=("ours", 0.0))
+    assert swapped["p"] == pytest.approx(c["p"]) and swapped["u"] == 20 * 19 - c["u"]
+
+
+def test_motion_checks_per_run(results):
+    checks, seconds = motion_checks(results, "RRTstar", 5.0)
+    assert len(checks) == 20 and checks.dtype.kind == "i"
+    runs = [r for r in results["runs"] if (r["planner"], r["budget"]) == ("RRTstar", 5.0)]
+    assert seconds[0] == pytest.approx(runs[0]["plan_time"] / runs[0]["motion_checks"]["plan"])
+    with pytest.raises(ValueError, match="no motion checks"):
+        motion_checks(results, "ours", 0.0)
+
+
+def _number(text):
+    return int(text.replace(" ", "").replace(",", ""))
+
+
+def test_benchmark_readme_quotes_the_json_motion_check_range(results):
+    m = re.search(r"(\d[\d ,]*\d) to (\d[\d ,]*\d) motion checks in 5 s", BENCH_README)
+    assert m, "benchmarks/README.md should give RRT*'s motion checks in 5 s as 'A to B'"
+    checks, _ = motion_checks(results, "RRTstar", 5.0)
+    assert (_number(m[1]), _number(m[2])) == (checks.min(), checks.max())
+
+
+def test_readmes_quote_the_time_per_motion_check(results):
+    _, seconds = motion_checks(results, "RRTstar", 5.0)
+    lo, hi = round(1e6 * seconds.min(), -1), round(1e6 * seconds.max(), -1)
+    quoted = f"{lo:.0f}–{hi:.0f} µs per motion check"
+    assert quoted in BENCH_README and quoted in README, quoted
+
+
+def test_readmes_quote_the_comparison_with_rrt_star(results):
+    c = compare_lengths(results)
+    for text in (BENCH_README, README):
+        assert f"{c['b']['median']:.4f}" in text  # certified-only median
+        assert f"p = {c['p']:.3f}" in text
+    assert "slows every planner alike" not in README
+    assert "cannot go below about 1.52" not in README + BENCH_README
