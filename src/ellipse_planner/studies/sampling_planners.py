@@ -104,7 +104,8 @@ def compare_lengths(results, a=("ours", 0.0), b=("RRTstar", 5.0), *, certified_o
 
     def spread(x):
         q = np.percentile(x, [0, 25, 50, 75, 100])
-        return dict(n=len(x), **dict(zip(("min", "q1", "median", "q3", "max"), map(float, q))))
+        names = ("min", "q1", "median", "q3", "max")
+        return dict(n=len(x), **dict(zip(names, map(float, q), strict=True)))
 
     test = mannwhitneyu(la, lb, alternative="two-sided")
     sa, sb = spread(la), spread(lb)
