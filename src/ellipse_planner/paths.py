@@ -311,9 +311,12 @@ class BSplinePath(PathFamily):
     ``p(t) = sum_i P_i B_i(t / T)`` on the clamped uniform knot vector of the given ``order``
     on ``[0, 1]`` (``order`` knots at 0 and at 1, the rest equally spaced), so ``P_0 = start`` and
     ``P_{n-1} = goal`` are the path's ends and the robot reaches the goal at the arrival time
-    ``T``, then waits there.  The free parameters are the interior control points
-    ``P_1 .. P_{n-2}`` [length], bounded to the domain, and, with ``free_arrival``, ``T``
-    itself [s] as the last parameter, bounded by ``[t_min, t_goal]``.
+    ``T``, then waits there.  The robot stops there at once: the velocity at arrival is
+    ``Q_{n-2}``, which is not zero unless the last two control points coincide, so the
+    speed jumps to zero at ``T`` (no acceleration bound is imposed or proved).  The free
+    parameters are the interior control points ``P_1 .. P_{n-2}`` [length], bounded to the
+    domain, and, with ``free_arrival``, ``T`` itself [s] as the last parameter, bounded by
+    ``[t_min, t_goal]``.
 
     Beyond the paper (§4 uses order 2 on a fixed unclamped basis, :class:`SplinePath`): any
     order and number of control points, C^(order - 2) smooth paths, free timing.
