@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from ellipse_planner import in_uncertain_set, paper_scenario
-from ellipse_planner.scenario import Obstacle, Sinusoid
+from ellipse_planner.paths import resolve_path
+from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
 from ellipse_planner.studies.beyond_the_box import paired_comparison, safe_set_benchmark, tradeoff
 from ellipse_planner.studies.box_monte_carlo import box_monte_carlo
 from ellipse_planner.studies.derivation import paper_box
@@ -47,18 +48,86 @@ def test_exact_set_distance_sign_matches_in_uncertain_set_and_bound_holds():
     d, lb = exact_set_distance(o, px, py, np.full(200, 1.3))
     inside = in_uncertain_set(px - xc, py - yc, o.a, o.b, th, o.h, o.k, o.theta_bound)
     assert np.array_equal(d < 0, inside)
-    # A much finer rotation grid never goes below the lower bound.
-    fine, _ = exact_set_distance(o, px, py, np.full(200, 1.3), n_rotations=1025, n_cells=0)
+    # Much finer grids (a superset of the normals, 8 times the rotations) never go below the
+    # bound, and just outside the set the bound is close to the grid value.
+    fine, _ = exact_set_distance(o, px, py, np.full(200, 1.3), n_normals=1024, n_rotations=1025)
     assert np.all(lb <= fine + 1e-12)
+    near = ~inside & (d < 0.02)
+    assert near.sum() > 10 and np.all(d[near] - lb[near] < 5e-6)
+
+
+def test_exact_set_distance_bound_is_a_bound_between_rotation_samples():
+    # Three rotation samples only (-Theta, 0, Theta) of a thin ellipse: the bound must still
+    # hold for the minimum over every rotation in between.
+    o = _obstacle(0.15, 0.02, 0.0, 0.0, 30.0)
+    r, ang = np.linspace(0.16, 0.2, 50), np.deg2rad(np.linspace(5.0, 25.0, 50))
+    px, py = r * np.cos(ang), r * np.sin(ang)   # beyond the tip at rotations between samples
+    _, lb = exact_set_distance(o, px, py, np.zeros(50), n_rotations=3)
+    fine, _ = exact_set_distance(o, px, py, np.zeros(50), n_normals=1024, n_rotations=2049)
+    coarse, _ = exact_set_distance(o, px, py, np.zeros(50), n_rotations=3)
+    assert np.all(lb <= fine + 1e-12)
+    assert np.any(coarse > fine + 1e-3)  # the samples alone over-estimate the minimum
+
+
+def _dense_distance(scenario, x, t):
+    # An independent check: the exact set's distance on fine grids at every instant of t.
+    path = resolve_path(scenario, None)
+    p = path.positions(path.check_x(x), t)[0]
+    return np.min([exact_set_distance(o, p[:, 0], p[:, 1], t, n_normals=1024,
+                                      n_rotations=65)[0] for o in scenario.obstacles], axis=0)
+
+
+# The paper's family along the diagonal from (0, 0) to the goal at 7 s, then the wait there.
+DIAGONAL = np.array([1 / 3, 2 / 3, 0.999999, 1 / 3, 2 / 3, 0.999999]) * 0.999
 
 
 def test_worst_case_distance_of_a_path_through_an_obstacle_is_negative():
     # The straight diagonal passes through E1's centre region at some time.
-    x = np.array([1 / 3, 2 / 3, 0.999999, 1 / 3, 2 / 3, 0.999999]) * 0.999
-    w = worst_case_distance(SC, x)
+    w = worst_case_distance(SC, DIAGONAL)
     assert w.distance < 0 and w.lower_bound <= w.distance and w.obstacle
-    far = worst_case_distance(SC, x, near=-1.0)  # no sample close enough: nothing evaluated
-    assert far.distance == np.inf
+
+
+def test_worst_case_distance_finds_a_crossing_between_its_first_samples():
+    # A small static disc on the diagonal, crossed in about 0.2 s; two initial intervals,
+    # whose midpoints (1.75 s and 5.25 s) are far from it.  A search on those samples would
+    # report about 0.33; the bound over time must find the crossing.
+    disc = Obstacle("D", a=0.03, b=0.03, x=Sinusoid(0.5), y=Sinusoid(0.5), theta=Sinusoid(0.0))
+    sc = Scenario(obstacles=(disc,))
+    w = worst_case_distance(sc, DIAGONAL, n_initial=2)
+    assert w.lower_bound <= w.distance < -0.02 and 3.0 < w.t < 4.0
+
+
+def test_worst_case_distance_bound_holds_while_a_thin_ellipse_swings_past():
+    # The robot waits at the goal (1, 1) from 7 s; a thin ellipse centred 0.16 to its right
+    # swings its tip past it (theta = pi/2 sin(2 t)) at 7.85 s and 9.42 s, between the three
+    # initial midpoints of the wait.  Only the rotation term |a - b| omega of the Lipschitz
+    # bound can see that; the bound must hold against dense values on a fine normal grid
+    # (no rotation uncertainty, so that those are below the true distance, by ~1e-7).
+    blade = Obstacle("B", a=0.15, b=0.02, x=Sinusoid(1.16), y=Sinusoid(1.0),
+                     theta=Sinusoid(0.0, ((np.pi / 2, 2.0, 0.0),)), h=0.005, k=0.005)
+    sc = Scenario(obstacles=(blade,))
+    w = worst_case_distance(sc, DIAGONAL, n_initial=3)
+    t = np.linspace(7.0, 10.0, 3001)
+    dense = _dense_distance(sc, DIAGONAL, t)
+    t_min = t[np.argmin(dense)]
+    t = np.linspace(t_min - 2e-3, t_min + 2e-3, 401)
+    dense = min(dense.min(), _dense_distance(sc, DIAGONAL, t).min())
+    assert 0 < w.lower_bound <= dense and w.lower_bound <= w.distance
+    assert dense - w.lower_bound <= 0.06 * dense  # and it is tight (rtol = 0.05)
+    at_midpoints = _dense_distance(sc, DIAGONAL, np.array([7.5, 8.5, 9.5]))
+    assert at_midpoints.min() > 2 * dense  # what the samples alone would have said
+    # Out of work after the first evaluation: still a bound, only a weaker one.
+    capped = worst_case_distance(sc, DIAGONAL, n_initial=3, max_evaluations=1)
+    assert capped.evaluations <= 1 and capped.lower_bound <= w.lower_bound
+    assert worst_case_distance(Scenario(obstacles=()), DIAGONAL).lower_bound == np.inf
+
+
+@pytest.mark.parametrize("kwargs, match", [({"atol": 0.0}, "atol"), ({"rtol": -1.0}, "rtol"),
+                                           ({"n_initial": 0}, "n_initial"),
+                                           ({"max_evaluations": 0}, "max_evaluations")])
+def test_worst_case_distance_refuses_bad_options(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        worst_case_distance(SC, DIAGONAL, **kwargs)
 
 
 def test_paired_comparison():
