@@ -12,12 +12,18 @@ import pytest
 from ellipse_planner import in_uncertain_set, paper_scenario
 from ellipse_planner.paths import resolve_path
 from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
-from ellipse_planner.studies.beyond_the_box import paired_comparison, safe_set_benchmark, tradeoff
+from ellipse_planner.studies.beyond_the_box import (
+    minimal_detectable_difference,
+    paired_comparison,
+    safe_set_benchmark,
+    tradeoff,
+)
 from ellipse_planner.studies.box_monte_carlo import box_monte_carlo
 from ellipse_planner.studies.derivation import paper_box
 from ellipse_planner.studies.ga_tuning import exact_set_distance, worst_case_distance
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
 SC = paper_scenario()
 
 
@@ -140,6 +146,40 @@ def test_paired_comparison():
         paired_comparison(a, a[:3])
 
 
+def test_minimal_detectable_difference_has_the_power_it_claims_for_normal_differences():
+    # Known case: normal differences, standard deviation 1, 10 pairs.  At the shift returned,
+    # the exact signed-rank test (scipy) at alpha = 0.05 rejects about 80 % of the time.  The
+    # plain normal approximation, (z_0.975 + z_0.8) / sqrt(10 * 3 / pi) = 0.907, gets 70 %.
+    from scipy.stats import wilcoxon
+
+    rng = np.random.default_rng(0)
+    d = rng.standard_normal(10)
+    d = (d - d.mean()) / d.std(ddof=1)
+    shift = minimal_detectable_difference(d)
+    assert 1.0 < shift < 1.05
+    samples = rng.standard_normal((20_000, 10)) + shift
+    power = (wilcoxon(samples, axis=1).pvalue < 0.05).mean()
+    assert 0.78 < power < 0.82, power
+    # A shift, in the unit of the differences: it moves with their spread, not their centre.
+    assert np.isclose(minimal_detectable_difference(3.0 * d + 7.0), 3.0 * shift)
+    # Many pairs: the normal approximation with the A.R.E. 3 / pi.
+    big = rng.standard_normal(2000)
+    want = 2.8016 * big.std(ddof=1) / np.sqrt(2000 * 3 / np.pi)
+    assert np.isclose(minimal_detectable_difference(big), want, rtol=2e-3)
+    # More power or a stricter level needs a larger shift.
+    assert minimal_detectable_difference(d, power=0.9) > shift
+    assert minimal_detectable_difference(d, alpha=0.01) > shift
+
+
+@pytest.mark.parametrize("differences, kwargs, match", [
+    ([1.0], {}, "at least 2"), ([[1.0, 2.0]], {}, "1-d"), ([1.0, np.nan], {}, "finite"),
+    ([1.0, 1.0], {}, "all be equal"), ([1.0, 2.0], {"alpha": 1.5}, "alpha"),
+    ([1.0, 2.0], {"power": 0.01}, "power")])
+def test_minimal_detectable_difference_refuses_bad_input(differences, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        minimal_detectable_difference(differences, **kwargs)
+
+
 def test_tradeoff_reuses_known_results_and_keeps_every_seed():
     class R:
         def __init__(self, fun, pl):
@@ -183,3 +223,4 @@ def test_readme_counts_the_literal_formulas_misses_with_uniform_sampling():
         p = (2.0, 5.0, np.deg2rad(60.0), 0.5, 1.5, np.deg2rad(tb))
         n = box_monte_carlo(*p, n=100_000, rng=0, box=paper_box(*p)).violations
         assert quoted.format(n=n) in text, (tb, n)
+

@@ -5,7 +5,8 @@ over-covers the exact uncertain set along the obstacles' trajectories;
 :func:`safe_set_study` plans the same seeds against each safe set and summarises them;
 :func:`tradeoff` repeats that as the uncertainty is scaled, keeping every seed's fitness and
 path length, and :func:`paired_comparison` says whether one safe set beats another on the same
-seeds by more than the optimiser's noise; :func:`safe_set_benchmark` reads the committed
+seeds by more than the optimiser's noise, and :func:`minimal_detectable_difference` how large a
+difference that test would detect; :func:`safe_set_benchmark` reads the committed
 benchmark of the safe sets' evaluation cost (``benchmarks/results_safe_sets.json``).
 """
 
@@ -18,8 +19,8 @@ from ..robustness import scaled_scenario
 from ..safe_sets import SAFE_SETS, get_safe_set, safe_set_area
 from .ga_tuning import run_seeds
 
-__all__ = ["area_over_time", "paired_comparison", "safe_set_benchmark", "safe_set_study",
-           "study_table", "tradeoff"]
+__all__ = ["area_over_time", "minimal_detectable_difference", "paired_comparison",
+           "safe_set_benchmark", "safe_set_study", "study_table", "tradeoff"]
 
 
 def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024):
@@ -144,3 +145,66 @@ def safe_set_benchmark(path=None):
     data["exact_over_hull"] = {row["population"]: row["exact_median_ms"] / row["hull_median_ms"]
                                for row in data["rows"]}
     return data
+
+
+def minimal_detectable_difference(differences, *, alpha=0.05, power=0.8):
+    """The smallest shift of paired differences that a two-sided Wilcoxon signed-rank test at
+    level ``alpha`` detects with probability ``power``, for as many pairs as ``differences``
+    holds and differences that spread as these do.
+
+    Method: the asymptotic relative efficiency (A.R.E.) method, as in G*Power (Faul et al.,
+    *Behavior Research Methods* 39, 2007) and Lehmann (*Nonparametrics*, 1975).  For normal
+    differences the signed-rank test on ``n`` pairs is about as powerful as the paired t-test
+    on ``n' = 3 n / pi`` pairs, so the shift is the one at which that t-test (``n' - 1``
+    degrees of freedom, noncentrality ``sqrt(n') delta / s``) has the power asked for, with
+    ``s`` the sample standard deviation of ``differences``.  For ``n = 10`` the result is
+    within about 1 % of the exact signed-rank test's 80 % power point for normal differences
+    (``tests/test_claims.py`` checks it by simulation); a plain normal approximation with the
+    same factor, ``(z_{1 - alpha/2} + z_power) s / sqrt(n')``, gives 0.91 s, a shift that
+    test detects only 70 % of the time.  The factor 3 / pi holds for normal differences; for
+    any other symmetric continuous distribution the A.R.E. is at least 0.864 (Hodges and
+    Lehmann, 1956), so the shift is at most about 5 % larger than this, and for heavy tails (a
+    few seeds in another basin, which inflate ``s`` but not the ranks) the A.R.E. exceeds 1
+    and the shift is smaller than this.
+
+    Parameters
+    ----------
+    differences : array_like
+        The paired differences, 1-d, at least two and not all equal.
+    alpha : float
+        Level of the two-sided test, in (0, 1).
+    power : float
+        Probability of detecting the shift, in (alpha, 1).
+
+    Returns
+    -------
+    float
+        The shift, in the unit of ``differences`` (``>= 0``).
+    """
+    from scipy.optimize import brentq
+    from scipy.stats import nct, t
+
+    d = np.asarray(differences, dtype=float)
+    if d.ndim != 1 or d.size < 2 or not np.isfinite(d).all():
+        raise ValueError(f"differences must be 1-d, finite, with at least 2 values (got "
+                         f"shape {d.shape})")
+    if not 0 < alpha < 1:
+        raise ValueError(f"alpha must be in (0, 1) (got {alpha!r})")
+    if not alpha < power < 1:
+        raise ValueError(f"power must be in (alpha, 1) = ({alpha}, 1) (got {power!r})")
+    s = float(np.std(d, ddof=1))
+    if s == 0:
+        raise ValueError("differences must not all be equal (their spread is 0)")
+    n_eff = 3.0 * d.size / np.pi  # the signed-rank test's A.R.E. for normal differences
+    df = n_eff - 1.0
+    crit = t.ppf(1 - alpha / 2, df)
+
+    def shortfall(effect):  # power of the two-sided t-test at effect = shift / s, minus power
+        nc = np.sqrt(n_eff) * effect
+        # The lower tail as the upper tail of -T: nct.cdf is NaN far in its tail.
+        return float(nct.sf(crit, df, nc) + nct.sf(crit, df, -nc)) - power
+
+    upper = 1.0
+    while shortfall(upper) < 0:
+        upper *= 2.0
+    return s * brentq(shortfall, 0.0, upper, xtol=1e-12)
