@@ -224,3 +224,21 @@ def test_readme_counts_the_literal_formulas_misses_with_uniform_sampling():
         n = box_monte_carlo(*p, n=100_000, rng=0, box=paper_box(*p)).violations
         assert quoted.format(n=n) in text, (tb, n)
 
+
+def _stored_output(notebook, pattern):
+    """The first match of ``pattern`` in a committed notebook's stored stream outputs."""
+    import json
+
+    nb = json.loads((ROOT / "notebooks" / notebook).read_text(encoding="utf-8"))
+    for cell in nb["cells"]:
+        for out in cell.get("outputs", []):
+            m = re.search(pattern, "".join(out.get("text", "")))
+            if m:
+                return m
+    raise AssertionError(f"{notebook} stores no output matching {pattern!r}")
+
+
+def test_readme_quotes_notebook_03s_proved_bound():
+    m = _stored_output("03_ga_tuning.ipynb", r"smallest proved bound (\d\.\de-0(\d))")
+    quoted = f"(the smallest {m[1][:3]}e-{m[2]})"
+    assert quoted in re.sub(r"\s+", " ", README), f"the README should say {quoted!r}"
