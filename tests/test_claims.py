@@ -238,6 +238,17 @@ def _stored_output(notebook, pattern):
     raise AssertionError(f"{notebook} stores no output matching {pattern!r}")
 
 
+def test_readme_quotes_notebook_05s_hull_basins():
+    # The README's two basins are notebook 05's (its check cell, which nbval compares).
+    m = _stored_output("05_beyond_the_box.ipynb",
+                       r"better basin \(fitness < 2\.45\): (\d+)/(\d+); median fitness in the "
+                       r"two basins: (\d\.\d\d) and (\d\.\d\d)")
+    text = re.sub(r"\s+", " ", README)
+    for quoted in (f"two basins against the hull (near {m[3]} and {m[4]}",
+                   f"({m[1]} of {m[2]} on seeds 0–9, notebook 05)"):
+        assert quoted in text, f"the README should say {quoted!r}"
+
+
 def test_readme_quotes_notebook_03s_proved_bound():
     m = _stored_output("03_ga_tuning.ipynb", r"smallest proved bound (\d\.\de-0(\d))")
     quoted = f"(the smallest {m[1][:3]}e-{m[2]})"

@@ -26,6 +26,11 @@ DRAWS = re.compile(r"\bplt\.show\(\)|(?<![\w.])plot_\w+\(|\.plot_\w+\(")
 USES_PLOTTING = re.compile(r"\bplt\.\w+|\bplot_\w+\(")
 PROGRESS = re.compile(r"\bprogress\(|\bProgress\(|\bprogress=")
 DURATION = re.compile(r"\b\d+(\.\d+)?\s*(s|seconds?|min|minutes?)\b")
+# A measured range of run times in the prose ("take 12 to 80 s", "runs in 48 s to 7 min"), and
+# what a cell's stored output says it took ("30 plans in 11.6 s", "notebook body ran in 48 s").
+STATED_RANGE = re.compile(
+    r"\b(take|runs in) (\d+(?:\.\d+)?)(?: (s|min))? to (\d+(?:\.\d+)?) (s|min)\b")
+TOOK = re.compile(r"\bin (\d+(?:\.\d+)?) s\b")
 
 
 def _load(path):
@@ -110,6 +115,36 @@ def test_long_cells_show_progress_and_say_how_long(path):
             assert DURATION.search(last_markdown), (
                 f"{path.name}: the markdown above the cell with\n{src[:200]}\n"
                 "must say how long it takes")
+
+
+def _output_text(cell):
+    return "\n".join("".join(o.get("text", "")) + "".join(o.get("data", {}).get("text/plain", ""))
+                     for o in cell.get("outputs", []))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_stated_run_times_hold_the_stored_run(path):
+    # A range the prose states ("take A to B s" above a cell, "runs in A to B" for the whole
+    # notebook) must hold the time the stored run printed, so that it cannot go stale silently.
+    cells = _load(path)["cells"]
+    checked = 0
+    for i, cell in enumerate(cells):
+        if cell["cell_type"] != "markdown":
+            continue
+        for m in STATED_RANGE.finditer(_source(cell)):
+            lo, hi = (float(v) * (60 if unit == "min" else 1)
+                      for v, unit in ((m[2], m[3] or m[5]), (m[4], m[5])))
+            if m[1] == "take":
+                after = next(c for c in cells[i + 1:] if c["cell_type"] == "code")
+                took = TOOK.findall(_output_text(after))
+            else:
+                took = re.findall(r"\bran in (\d+(?:\.\d+)?) s\b", _output_text(cells[-1]))
+            assert took, f"{path.name}: no stored time for {m[0]!r}"
+            assert lo <= float(took[0]) <= hi, (
+                f"{path.name}: the prose says {m[0]!r}, the stored run took {took[0]} s")
+            checked += 1
+    if not checked:
+        pytest.skip(f"{path.name} states no range of run times")
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
