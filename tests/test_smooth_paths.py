@@ -130,7 +130,59 @@ def test_lattice_seed_is_a_valid_space_time_polyline():
     x0 = fit_to_samples(path, rows, SC.domain)
     x1 = refine(obj, x0, v_max=1.5)
     assert path.length(x1)[0] < path.length(x0)[0]
-    assert obj.collisions(x1)[0] == 0
+    # The refined path may touch the sets grown by the margin; it must clear the true ones,
+    # provably and within the speed limit.
+    assert Objective(SC, path, margin=0.0).collisions(x1)[0] == 0
+    assert certify(SC, x1, path=path, v_max=1.5).certified
+
+
+def test_refinement_converges_to_its_tolerance():
+    # The last weight's run ends with every free gradient component at most gtol (or flat to
+    # rounding), not at an iteration cap: no warning, and a restart from the result stays put.
+    import warnings
+
+    path = bspline_path(SC, order=4, control_points=7)
+    obj = Objective(SC, path, margin=0.003)
+    x0 = fit_to_samples(path, space_time_seed(obj, v_max=1.5), SC.domain)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        x1 = refine(obj, x0, v_max=1.5)
+        x2 = refine(obj, x1, v_max=1.5, weights=(1e6,))
+    assert np.max(np.abs(x2 - x1)) < 1e-6
+    assert abs(path.length(x2)[0] - path.length(x1)[0]) < 1e-9
+
+
+def test_fixed_order_linear_algebra_matches_numpy():
+    from ellipse_planner.fixed_order import cholesky_solve, dot, matmul, matvec
+
+    rng = np.random.default_rng(0)
+    for m, k, n in [(5, 3, 2), (40, 7, 2), (7, 300, 2), (3, 0, 4), (11, 40, 11)]:
+        a, b = rng.normal(size=(m, k)), rng.normal(size=(k, n))
+        np.testing.assert_allclose(matmul(a, b), a @ b, rtol=1e-12, atol=1e-12)
+    a, v = rng.normal(size=(6, 9)), rng.normal(size=9)
+    np.testing.assert_allclose(matvec(a, v), a @ v, rtol=1e-12, atol=1e-12)
+    assert dot(v, v) == pytest.approx(v @ v, rel=1e-14)
+    s = a @ a.T + 6 * np.eye(6)
+    rhs = rng.normal(size=(6, 2))
+    np.testing.assert_allclose(cholesky_solve(s, rhs), np.linalg.solve(s, rhs), rtol=1e-10)
+    np.testing.assert_allclose(cholesky_solve(s, rhs[:, 0]), np.linalg.solve(s, rhs[:, 0]),
+                               rtol=1e-10)
+    with pytest.raises(np.linalg.LinAlgError, match="positive definite"):
+        cholesky_solve(-s, rhs)
+
+
+@pytest.mark.parametrize("order,n", [(2, 3), (3, 6), (4, 7), (6, 10), (12, 20)])
+def test_span_polynomials_match_scipy(order, n):
+    # The per-span polynomials (Cox-de Boor on polynomials, no linear solve) against scipy's
+    # BSpline, values and derivatives.
+    path = BSplinePath(order, n, free_arrival=True, t_goal=10.0)
+    s = np.linspace(0.0, 1.0, 1001) * 0.99993 + 1e-5  # off the knots (order 2's kinks)
+    ref = BSpline.design_matrix(s, path.knots, path.degree).toarray()
+    np.testing.assert_allclose(path.basis_at(s), ref, atol=1e-12)
+    dref = np.stack([BSpline(path.knots, np.eye(n)[i], path.degree).derivative()(s)
+                     for i in range(n)], axis=1)
+    np.testing.assert_allclose(path.basis_derivative_at(s), dref,
+                               atol=1e-12 * np.abs(dref).max())
 
 
 def test_refinement_gradient_matches_finite_differences():
@@ -141,23 +193,28 @@ def test_refinement_gradient_matches_finite_differences():
     obj = Objective(SC, path, margin=0.003)
     captured = {}
 
-    def spy(fun, x0, args=(), **kw):
-        captured["f"], captured["args"] = fun, args
+    def spy(fun, x, lo, hi, **kw):
+        captured["f"] = fun
         raise StopIteration
 
     import ellipse_planner.refine as refine_module
 
-    original = refine_module.minimize
-    refine_module.minimize = spy
+    original = refine_module._newton
+    refine_module._newton = spy
     try:
         with pytest.raises(StopIteration):
             refine(obj, np.r_[np.random.default_rng(0).random(8) * 0.8 + 0.1, 6.0], v_max=0.3)
     finally:
-        refine_module.minimize = original
-    f, args = captured["f"], captured["args"]
-    x = np.r_[np.random.default_rng(1).random(8) * 0.8 + 0.1, 5.0]
-    err = check_grad(lambda z: f(z, *args)[0], lambda z: f(z, *args)[1], x, epsilon=1e-7)
-    assert err < 1e-3 * max(1.0, np.linalg.norm(f(x, *args)[1]))
+        refine_module._newton = original
+    f = captured["f"]
+    for seed in (1, 2, 3):  # random points: inside boxes, over the speed limit
+        x = np.r_[np.random.default_rng(seed).random(8) * 0.8 + 0.1, 5.0]
+        err = check_grad(lambda z: f(z, False)[0], lambda z: f(z, False)[1], x, epsilon=1e-7)
+        assert err < 1e-4 * max(1.0, np.linalg.norm(f(x, False)[1]))
+        # the Gauss-Newton Hessian is symmetric and positive semi-definite
+        hess = f(x, True)[2]
+        np.testing.assert_allclose(hess, hess.T, rtol=0, atol=1e-12 * np.abs(hess).max())
+        assert np.linalg.eigvalsh(hess).min() > -1e-9 * np.abs(hess).max()
 
 
 def test_cli_bspline_json_has_the_samples(capsys):

@@ -277,7 +277,8 @@ def _enters(t_fail, t_inside, i, undecided, min_step):
     return end >= t_inside - min_step
 
 
-def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10, v_max=None):
+def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10, v_max=None,
+                 sampled_safe_only=True):
     """The repair step: the best sampled-safe candidate that :func:`certify` proves safe.
 
     Parameters
@@ -294,11 +295,22 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
         How many sampled-safe candidates to try at most.
     v_max : float, optional
         Speed limit passed to :func:`certify`.
+    sampled_safe_only : bool
+        Try only the candidates with no sample inside the objective's (grown) sets, the cheap
+        screen for a population.  ``False`` tries every candidate in order: for a few
+        locally refined ones, which can touch the grown sets and still be proved clear of the
+        true ones (a certificate is what counts, not the screen).
 
     Returns
     -------
     (ndarray, Certificate) or (None, None)
         The first certified candidate and its certificate, or ``(None, None)``.
+
+    Notes
+    -----
+    Near-ties in fitness are broken by the candidates' order, not by rounding: fitness values
+    within ``1e-12`` (relative) count as equal, so two machines whose last bits differ try
+    the same candidate first.
     """
     scenario = check_scenario(scenario)
     n_certify = check_count("n_certify", n_certify, 1)
@@ -307,9 +319,12 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
     if candidate_fun.shape != candidates.shape[:1]:
         raise ValueError(f"candidate_fun must have shape {candidates.shape[:1]}, one fitness "
                          f"per candidate (got {candidate_fun.shape})")
-    order = np.argsort(candidate_fun, kind="stable")
+    scale = max(1.0, float(np.max(np.abs(candidate_fun[np.isfinite(candidate_fun)]),
+                                      initial=0.0)))
+    key = np.round(candidate_fun / (1e-12 * scale))  # equal within the tolerance: same key
+    order = np.argsort(key, kind="stable")
     pop = candidates[order]
-    safe = pop[objective.collisions(pop) == 0]
+    safe = pop[objective.collisions(pop) == 0] if sampled_safe_only else pop
     _, first = np.unique(safe, axis=0, return_index=True)
     for cand in safe[np.sort(first)][:n_certify]:
         c = certify(scenario, cand, path=objective.path, safe_set=objective.safe_set,

@@ -38,6 +38,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from .checks import positive, real_array
+from .fixed_order import matmul
 
 __all__ = [
     "MAX_STEPS",
@@ -305,6 +306,39 @@ class SplinePath(PathFamily):
         return np.hypot(d[:, 0], d[:, 1]).max(axis=1)
 
 
+def _span_polynomials(knots, order):
+    """Per knot span ``j``, the ``order`` B-splines non-zero there as polynomials of the offset
+    ``u`` into the span: ``C[j, m, l]`` is the coefficient of ``u^m`` in ``B_{j + l}``.
+
+    Built by the Cox-de Boor recursion on the polynomials themselves (each step multiplies by
+    a linear factor in ``u``), so with element-wise arithmetic only: no linear solve, whose
+    rounding would depend on the LAPACK kernel and whose conditioning worsens with the order.
+    """
+    breaks = np.unique(knots)
+    out = np.zeros((breaks.size - 1, order, order))
+    for j in range(breaks.size - 1):
+        i = int(np.searchsorted(knots, breaks[j], side="right")) - 1  # knots[i] <= s < knots[i+1]
+        left = breaks[j]
+        polys = [np.eye(1, order)[0]]  # degree 0: B_i = 1 on the span
+        for r in range(1, order):
+            new = []
+            for q in range(i - r, i + 1):  # B_{q, r} from B_{q, r-1} and B_{q+1, r-1}
+                acc = np.zeros(order)
+                lo = q - (i - r + 1)  # index of B_{q, r-1} in polys (absent when < 0)
+                if lo >= 0:
+                    c = polys[lo] / (knots[q + r] - knots[q])  # (s - k_q) = u + (left - k_q)
+                    acc += c * (left - knots[q])
+                    acc[1:] += c[:-1]
+                if lo + 1 < len(polys):
+                    c = polys[lo + 1] / (knots[q + r + 1] - knots[q + 1])  # k - s = (k - left) - u
+                    acc += c * (knots[q + r + 1] - left)
+                    acc[1:] -= c[:-1]
+                new.append(acc)
+            polys = new
+        out[j] = np.array(polys).T
+    return out
+
+
 class BSplinePath(PathFamily):
     """Clamped B-splines from ``start`` to ``goal`` with a fixed or free arrival time.
 
@@ -374,18 +408,15 @@ class BSplinePath(PathFamily):
         self.knots = np.r_[np.zeros(order), inner, np.ones(order)]  # in normalised time s = t / T
         self.n_free = 2 * (n - 2) + int(self.free_arrival)
         # Per knot span, the ``order`` basis functions that are non-zero there as polynomials of the
-        # offset into the span (exact up to rounding): a fast evaluation at any times.
+        # offset into the span: a fast evaluation at any times (:func:`_span_polynomials`).
         self._breaks = np.unique(self.knots)
-        spans = self._breaks.size - 1
-        self._poly = np.empty((spans, order, order))
-        for j in range(spans):
-            u = np.linspace(0.0, self._breaks[j + 1] - self._breaks[j], order + 1)[:order]
-            dense = BSpline.design_matrix(self._breaks[j] + u, self.knots, self.degree).toarray()
-            self._poly[j] = np.linalg.solve(np.vander(u, order, increasing=True),
-                                            dense[:, j:j + order])
+        self._poly = _span_polynomials(self.knots, order)
         # Length: the polyline through 2049 equally spaced s (and 1025), one Richardson step.
         self._len_basis_t = np.ascontiguousarray(BSpline.design_matrix(
             np.linspace(0.0, 1.0, 2049), self.knots, self.degree).toarray().T)  # (n, 2049)
+        self._len_basis = np.ascontiguousarray(self._len_basis_t.T)  # (2049, n)
+        self._len_basis_diff = {step: np.ascontiguousarray(np.diff(self._len_basis_t[:, ::step],
+                                                                    axis=1)) for step in (1, 2)}
 
     def __repr__(self):
         timing = (f"arrival in [{self.t_min:g}, {self.t_goal:g}] s" if self.free_arrival
@@ -424,8 +455,11 @@ class BSplinePath(PathFamily):
         j = np.clip(np.searchsorted(self._breaks, s, side="right") - 1, 0,
                     self._breaks.size - 2)
         u = s - self._breaks[j]
-        powers = np.arange(1, self.order)
-        dvals = np.einsum("sm,sml->sl", powers * u[:, None] ** (powers - 1), self._poly[j][:, 1:])
+        # Horner's rule on the derivative's coefficients m C[j, m, :] (element-wise only)
+        coef = self._poly[j]
+        dvals = (self.order - 1) * coef[:, -1]
+        for m in range(self.order - 2, 0, -1):
+            dvals = dvals * u[:, None] + m * coef[:, m]
         out = np.zeros((s.size, self.n_control))
         np.put_along_axis(out, j[:, None] + np.arange(self.order), dvals, axis=1)
         return out
@@ -437,21 +471,45 @@ class BSplinePath(PathFamily):
         return (order - 1) / (self.knots[order:order + self.n_control - 1]
                               - self.knots[1:self.n_control])
 
-    def length_and_gradient(self, pts):
-        """:meth:`length` of one control polygon ``(n, 2)`` and its gradient ``(n, 2)``."""
-        curve = self._len_basis_t.T @ pts  # (S, 2)
+    def length_and_gradient(self, pts, hessian=False, smoothing=0.0):
+        """:meth:`length` of one control polygon ``(n, 2)`` and its gradient ``(n, 2)``; with
+        ``hessian``, also its Hessian ``(n, 2, n, 2)``.
+
+        ``smoothing`` ``eps`` [length] replaces each polyline segment's length ``|d|`` by
+        ``sqrt(|d|^2 + eps^2) - eps``, which is smooth where the path stands still (``d = 0``,
+        where ``|d|`` has a kink: a path that waits) and differs from ``|d|`` by at most
+        ``eps^2 / 2 |d|``.  Each segment's Hessian is ``(I - e e^T) / f``, ``f`` its smoothed
+        length plus ``eps`` and ``e = d / f``.
+        """
+        # Fixed-order products (:mod:`~ellipse_planner.fixed_order`): the refinement that
+        # calls this must not depend on the BLAS kernel's rounding.
+        curve = matmul(self._len_basis, pts)  # (S, 2)
         total, grad = 0.0, np.zeros_like(curve)
+        hess = np.zeros((pts.shape[0], 2, pts.shape[0], 2)) if hessian else None
         for step, weight in ((1, 4.0 / 3.0), (2, -1.0 / 3.0)):
             sub = curve[::step]
             d = np.diff(sub, axis=0)
-            n = np.hypot(d[:, 0], d[:, 1])
-            total += weight * float(n.sum())
-            e = d / np.where(n > 0, n, 1.0)[:, None]
+            sq = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+            n = np.sqrt(sq + smoothing * smoothing) if smoothing else np.sqrt(sq)
+            total += weight * float(np.add.reduce(n - smoothing))
+            safe = np.where(n > 0, n, 1.0)
+            e = d / safe[:, None]
             g = np.zeros_like(sub)
             g[1:] += e
             g[:-1] -= e
             grad[::step] += weight * g
-        return total, self._len_basis_t @ grad
+            if hessian:
+                db = self._len_basis_diff[step]  # (n, K)
+                inv = np.where(n > 0, weight / safe, 0.0)
+                for a in range(2):
+                    for b in range(a, 2):
+                        m = (float(a == b) - e[:, a] * e[:, b]) * inv
+                        block = matmul(db * m[None, :], db.T)
+                        hess[:, a, :, b] += block
+                        if b != a:
+                            hess[:, b, :, a] += block.T
+        grad = matmul(self._len_basis_t, grad)
+        return (total, grad, hess) if hessian else (total, grad)
 
     def bounds(self, domain):
         """Interior control points inside the domain; ``T`` in ``[t_min, t_goal]``."""

@@ -84,7 +84,8 @@ def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
         if rows is not None:
             cands.append(refine(obj, fit_to_samples(path, rows, domain), v_max=v_max))
             chosen, cert = certify_best(scenario, np.array(cands), obj(np.array(cands)), obj,
-                                        n_certify=n_certify, v_max=v_max)
+                                        n_certify=n_certify, v_max=v_max,
+                                        sampled_safe_only=False)
             if chosen is not None:
                 return chosen, cert, None
     res = fmin(obj, path.bounds(domain), rng=gen, **options)
@@ -96,10 +97,12 @@ def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
             top.append(x)
         if len(top) == N_REFINE:
             break
-    cands += [refine(obj, x, v_max=v_max) for x in top]
-    allc = np.vstack([np.array(cands), pop])
-    chosen, cert = certify_best(scenario, allc, obj(allc), obj, n_certify=n_certify,
-                                v_max=v_max)
+    refined = np.array([refine(obj, x, v_max=v_max) for x in top])
+    chosen, cert = certify_best(scenario, refined, obj(refined), obj, n_certify=n_certify,
+                                v_max=v_max, sampled_safe_only=False)
+    if chosen is None:
+        chosen, cert = certify_best(scenario, pop, pop_fun, obj, n_certify=n_certify,
+                                    v_max=v_max)
     return chosen, cert, res
 
 

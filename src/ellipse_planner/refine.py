@@ -12,24 +12,39 @@ cubic spline with a free arrival time (:class:`~ellipse_planner.paths.BSplinePat
    and the timing: which side of each obstacle, and when.
 2. :func:`fit_to_samples` turns that polyline into the family's parameters (least squares
    on the control points, the lattice path's arrival time), and :func:`refine` shortens it
-   locally: a quadratic penalty on the sampled obstacle function (against the safe sets
-   grown by the objective's margin, plus ``delta``) and on the speed bound above ``v_max``,
-   minimised by L-BFGS-B with an analytic gradient for a growing sequence of weights.
+   locally: a smooth penalty on the sampled safe sets (grown by the objective's margin, plus
+   ``delta``) and on the speed bound above ``v_max``, minimised by a damped Newton method
+   to a gradient tolerance.
 
 Neither step proves anything: the planner certifies the result
 (:func:`~ellipse_planner.certify.certify`) and checks its speed bound, and falls back on the
 minimizer when the seed does not certify.
+
+What is guaranteed across machines: the lattice uses element-wise arithmetic and comparisons
+only, and the fit
+and the refinement compute every product in a fixed order
+(:mod:`~ellipse_planner.fixed_order`) with no BLAS or LAPACK call, so the refined
+parameters are the same **bit for bit** under every OpenBLAS kernel and numpy SIMD level
+(``tests/test_blas_kernels.py`` checks Prescott, Sandybridge, Haswell and SkylakeX, and numpy
+without its AVX2 and AVX-512 paths).  The refinement also converges: each run stops at a
+stated gradient tolerance, not at an iteration cap, so a start that differs in its last bits
+lands at the same local minimum to far more digits than are printed, unless it sits on the
+ridge between two of the sampled penalty's shallow minima.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
-from scipy.optimize import minimize
-from threadpoolctl import threadpool_limits
 
 from .checks import positive
+from .fixed_order import cholesky_solve, dot, matmul, matvec
+from .safe_sets import BoxSet
 
 __all__ = ["fit_to_samples", "refine", "space_time_seed"]
+
+LENGTH_SMOOTHING = 1e-7  # [length] per polyline segment: a path that waits stays smooth
 
 
 def space_time_seed(objective, *, v_max, h=0.025, dt=0.05):
@@ -117,7 +132,8 @@ def fit_to_samples(path, rows, domain):
 
     ``rows`` are ``(t, x, y)`` vertices of a polyline; the arrival time is its last time
     (clipped to the family's bounds when free), the interior control points the least-squares
-    fit to the polyline sampled densely, clipped to the domain.
+    fit to the polyline sampled densely (normal equations, solved in a fixed order of
+    operations: :func:`~ellipse_planner.fixed_order.cholesky_solve`), clipped to the domain.
     """
     rows = np.asarray(rows, dtype=float)
     bounds = np.asarray(path.bounds(domain), dtype=float)
@@ -126,98 +142,192 @@ def fit_to_samples(path, rows, domain):
     x = np.interp(t, rows[:, 0], rows[:, 1])
     y = np.interp(t, rows[:, 0], rows[:, 2])
     basis = path.basis_at(np.minimum(t / T, 1.0))
-    inner = basis[:, 1:-1]
-    fx = np.linalg.lstsq(inner, x - basis[:, 0] * path.start[0] - basis[:, -1] * path.goal[0],
-                         rcond=None)[0]
-    fy = np.linalg.lstsq(inner, y - basis[:, 0] * path.start[1] - basis[:, -1] * path.goal[1],
-                         rcond=None)[0]
-    x0 = np.r_[fx, fy, [T] if path.free_arrival else []]
+    inner = np.ascontiguousarray(basis[:, 1:-1].T)  # (m, 400)
+    rhs = np.stack([x - basis[:, 0] * path.start[0] - basis[:, -1] * path.goal[0],
+                    y - basis[:, 0] * path.start[1] - basis[:, -1] * path.goal[1]])  # (2, 400)
+    fit = cholesky_solve(matmul(inner, inner.T), matmul(inner, rhs.T))  # (m, 2)
+    x0 = np.r_[fit[:, 0], fit[:, 1], [T] if path.free_arrival else []]
     return np.clip(x0, bounds[:, 0], bounds[:, 1])
 
 
-def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e1, 1e3, 1e5), maxiter=60):
+def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e-7,
+           max_iter=500):
     """Shorten a :class:`~ellipse_planner.paths.BSplinePath` path locally (module docstring).
 
-    Minimises ``cost(x) + w dt sum_j relu(f_j + delta)^2 + w sum_i relu(|Q_i|^2 - v_max^2)^2``
-    for each weight ``w`` in turn, where ``f_j`` is the objective's obstacle function (its
-    safe sets grown by its margin) at sample ``j``, ``Q_i`` the velocity's control points
-    and ``cost`` the objective's (length, or arrival time).  The gradient is analytic in the
-    control points and the arrival time; the obstacle function's spatial gradient is the safe
-    set's ``values_and_gradient``: in closed form for the box, by central differences (step
-    1e-7 [length]) for the hull and the exact set.
+    For each weight ``w`` in turn, minimises the smooth function
 
-    ``maxiter`` caps each weight's L-BFGS-B run, and the penalty's sample sum is not smooth at
-    the sets' corners, so the result is a local improvement whose last digits depend on
-    rounding (the BLAS kernel OpenBLAS picks for the CPU, numpy's SIMD paths): the same seed
-    can give a path a few thousandths longer or shorter on another machine.  Certification
-    does not depend on this (the planner certifies whatever it returns).
+        cost(x) + w dt sum_j sum_o P_o(p(t_j)) + w sum_i max(|Q_i|^2 - v_max^2, 0)^2
+
+    where ``P_o`` is obstacle ``o``'s safe set's
+    :meth:`~ellipse_planner.safe_sets.SafeSet.penalty` (the set grown by the objective's
+    margin plus ``delta`` [length]; for the box and the hull ``1 / sum z^-2`` over the
+    polygon's slacks, smooth inside and continuously differentiable across the boundary),
+    ``p(t_j)`` the position at each sample of the objective's grid, ``Q_i`` the velocity's
+    control points and ``cost`` the objective's (the arrival time, or the length, smoothed
+    where the path stands still by :data:`LENGTH_SMOOTHING`, which changes it by less than
+    1e-7).  Obstacles are summed, not maxed, so there is no kink where two overlap.
+
+    The arrival time ``T`` enters smoothly: every sample is used, at ``s = min(t_j / T, 1)``,
+    so a sample that ``T`` passes moves continuously onto the goal, and the penalty and its
+    gradient there are zero whenever the goal is clear by ``delta`` (which any feasible path
+    needs).  No term jumps when ``T`` crosses a sample.
+
+    The start (the lattice path's fit, or a minimizer's point) is close to feasible, so one
+    large weight suffices; a small first weight would let the path cut through the sets and
+    lose the start's route.  The minimiser (:func:`_newton`) is a projected Newton method on
+    the Gauss-Newton Hessian (the exact Hessian for the length, ``grad P grad P^T / 2 P`` per
+    penalised pair), damped Levenberg-Marquardt style, run for each weight until every free
+    component of the gradient is at most ``gtol``.  The sampled penalty has shallow local
+    minima about a sample's travel apart (``|v| dt``), so a start a rounding error away can in
+    principle settle in a neighbouring one; what makes the result the same on every machine
+    is that every product on this path is computed in a fixed order
+    (:mod:`~ellipse_planner.fixed_order`), not by BLAS or LAPACK: **the refined parameters are
+    the same bit for bit under every OpenBLAS kernel and numpy SIMD level.**
 
     Returns
     -------
     ndarray
         The refined parameters (inside the family's bounds).
+
+    Warns
+    -----
+    RuntimeWarning
+        When a weight's run has not converged after ``max_iter`` iterations (a safeguard that
+        should not trigger; a convergent run takes tens to a couple of hundred).
     """
     path, obj = objective.path, objective
-    bounds = path.bounds(obj.scenario.domain)
-    t = obj.t
-    dt = obj.dt
+    lo, hi = np.asarray(path.bounds(obj.scenario.domain), dtype=float).T
+    t, dt = obj.t, obj.dt
+    grid, safe_set = obj.grid, obj.safe_set
+    n_obs = len(obj.scenario.obstacles)
+    every = np.arange(t.size)
+    boxed = isinstance(safe_set, BoxSet)  # the hull and the exact set are boxes' subclasses
+    c2 = path.derivative_factors() ** 2 if v_max is not None else None
+    m = path.n_control - 2
+    nvar = 2 * m + int(path.free_arrival)
 
-    def split(x):
+    def evaluate(x, w, hessian):
+        """Value, gradient ``(nvar,)`` and (with ``hessian``) Gauss-Newton Hessian."""
+        pts = path.control_polygon(x)[0]
         T = x[-1] if path.free_arrival else path.t_goal
-        return path.control_polygon(x)[0], T
-
-    def value_and_grad(x, w):
-        pts, T = split(x)
-        grad_pts = np.zeros_like(pts)
-        grad_T = 0.0
-        # Cost.
+        grad = np.zeros(nvar)
+        hess = np.zeros((nvar, nvar)) if hessian else None
         if obj.cost == "time":
             value = T
-            grad_T += 1.0
+            grad[-1] += 1.0
         else:
-            value, g = path.length_and_gradient(pts)
-            grad_pts += g
-        # Obstacles: f_j, and its spatial gradient (the safe set's values_and_gradient).
-        # Only the samples before the arrival: afterwards the robot is at the goal whatever
-        # x is (the wait is certified at the end like everything else).
-        moving = int(np.searchsorted(t, T, side="left"))
-        s = t[:moving] / T
-        basis = path.basis_at(s)  # (n, N)
-        pos = basis @ pts
-        vals, grads = obj.values_and_gradient_at(pos[:, 0], pos[:, 1])  # (O, n), (O, n, 2)
-        if vals.shape[0] and moving:
-            who = vals.argmax(axis=0)
-            cols = np.arange(moving)
-            excess = np.maximum(vals[who, cols] + delta, 0.0)
-            value += w * dt * float(excess @ excess)
-            dpos = (2 * w * dt * excess)[:, None] * grads[who, cols]  # dE/dpos (n, 2)
-            grad_pts += basis.T @ dpos
+            out = path.length_and_gradient(pts, hessian=hessian, smoothing=LENGTH_SMOOTHING)
+            value = out[0]
+            grad[:2 * m] += out[1][1:-1].T.ravel()
+            if hessian:
+                hess[:2 * m, :2 * m] += out[2][1:-1, :, 1:-1, :].transpose(1, 0, 3, 2).reshape(
+                    2 * m, 2 * m)
+        if n_obs:
+            s = np.minimum(t / T, 1.0)
+            basis = path.basis_at(s)  # (n, N)
+            pos = matmul(basis, pts)
+            u, v = grid.body(pos[None, :, 0], pos[None, :, 1], slice(None), every)  # (O, n)
+            # Only (obstacle, sample) pairs inside the grown box can have a penalty when the
+            # set lies in the box (the box, the hull and the exact set do); the others are 0.
+            if boxed:
+                near = ((np.abs(u) < grid.half_u[:, :t.size] + delta)
+                        & (np.abs(v) < grid.half_v[:, :t.size] + delta))
+            else:
+                near = np.ones(u.shape, dtype=bool)
+            oi, tj = np.nonzero(near)  # row-major: a fixed order
+            pen, du, dv = safe_set.penalty(grid, u[near], v[near], oi, tj, delta)
+            c, sn = grid.cos[oi, tj], grid.sin[oi, tj]
+            gw = np.stack([du * c - dv * sn, du * sn + dv * c], axis=-1)  # world (pairs, 2)
+            value += w * dt * float(np.add.reduce(pen))
+            # Jacobian of each pair's position: basis row per control point, dp/dT for T.
+            jac = np.zeros((tj.size, 2, nvar))
+            bj = basis[tj, 1:-1]
+            jac[:, 0, :m], jac[:, 1, m:2 * m] = bj, bj
             if path.free_arrival:
-                vel_s = path.basis_derivative_at(s) @ pts  # dp/ds
-                grad_T += float(np.sum(dpos * vel_s * (-t[:moving] / T**2)[:, None]))
-        # Speed: |Q_i|^2 = c_i^2 |P_{i+1} - P_i|^2 / T^2.
+                moving = t[tj] < T
+                vel = matmul(path.basis_derivative_at(s[tj]), pts)  # dp/ds (pairs, 2)
+                jac[:, :, -1] = np.where(moving, -t[tj] / (T * T), 0.0)[:, None] * vel
+            rows = gw[:, :, None] * jac  # (pairs, 2, nvar): dP/dx = sum over the 2 axes
+            dpen = rows[:, 0] + rows[:, 1]
+            grad += (w * dt) * np.add.reduce(np.ascontiguousarray(dpen.T), axis=-1)
+            if hessian and tj.size:
+                keep = pen > 0
+                r = dpen[keep] / np.sqrt(2.0 * pen[keep])[:, None]
+                hess += (w * dt) * matmul(np.ascontiguousarray(r.T), r)
         if v_max is not None:
-            c = path.derivative_factors()
-            diff = np.diff(pts, axis=0)
-            q2 = (c**2) * (diff**2).sum(axis=1) / T**2
-            over = np.maximum(q2 - v_max**2, 0.0)
-            value += w * float(over @ over)
-            dq2 = (2 * w * over)[:, None] * 2 * (c**2)[:, None] * diff / T**2  # d/d(diff)
-            grad_pts[1:] += dq2
-            grad_pts[:-1] -= dq2
+            diff = np.diff(pts, axis=0)  # (n - 1, 2)
+            q2 = c2 * (diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]) / (T * T)
+            over = np.maximum(q2 - v_max * v_max, 0.0)
+            value += w * dot(over, over)
+            # d q2 / d x: control-point differences, and -2 q2 / T for T
+            dq = np.zeros((q2.size, nvar))
+            for a in range(2):
+                g_d = 2.0 * c2 * diff[:, a] / (T * T)  # d q2_i / d diff_i[a]
+                cols = a * m + np.arange(m)
+                # diff_i = P_{i+1} - P_i; inner P_j is x column j - 1
+                idx = np.arange(q2.size)
+                up = (idx >= 0) & (idx < m)  # P_{i+1} inner when i + 1 in 1..m
+                dq[idx[up], cols[idx[up]]] += g_d[up]
+                dn = (idx >= 1) & (idx <= m)  # P_i inner when i in 1..m
+                dq[idx[dn], cols[idx[dn] - 1]] -= g_d[dn]
             if path.free_arrival:
-                grad_T += float(np.sum(2 * w * over * (-2 * q2 / T)))
-        g = np.r_[grad_pts[1:-1, 0], grad_pts[1:-1, 1]]
-        if path.free_arrival:
-            g = np.r_[g, grad_T]
-        return value, g
+                dq[:, -1] = -2.0 * q2 / T
+            grad += matvec(np.ascontiguousarray(dq.T), 2.0 * w * over)
+            if hessian:
+                r = dq[over > 0] * np.sqrt(2.0 * w)
+                hess += matmul(np.ascontiguousarray(r.T), r)
+        return value, grad, hess
 
-    x = np.clip(np.asarray(x0, dtype=float), *np.asarray(bounds).T)
-    # One BLAS thread: L-BFGS-B's tiny vector operations are 10-20x slower when OpenBLAS
-    # wakes its thread pool for each (measured on this 2-core machine under load).
-    with threadpool_limits(limits=1):
-        for w in weights:
-            res = minimize(value_and_grad, x, args=(w,), jac=True, method="L-BFGS-B",
-                           bounds=bounds, options={"maxiter": int(maxiter)})
-            x = res.x
+    x = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    for i, w in enumerate(weights):
+        # the weights before the last only bring the start near the last one's minimum
+        tol = gtol if i == len(weights) - 1 else max(gtol, 1e-3)
+        x = _newton(lambda z, h, w=w: evaluate(z, w, h), x, lo, hi, gtol=tol,
+                    max_iter=max_iter)
+    return x
+
+
+def _newton(fun, x, lo, hi, *, gtol, max_iter):
+    """Minimise ``fun(x, hessian)`` on the box ``[lo, hi]`` from ``x`` (:func:`refine`).
+
+    Each iteration solves ``(H_FF + lam D) d = -g_F`` on the free variables ``F`` (those not on
+    a bound that the gradient pushes against), ``D`` the Hessian's diagonal (plus a floor),
+    projects ``x + d`` on the box and accepts it when the function decreases; ``lam`` shrinks
+    after a success and grows tenfold after a failure.  Stops when every free gradient
+    component is at most ``gtol``, or when ``lam`` has grown so far that the step is below
+    rounding (the function is then flat to rounding near ``x``).  Fixed-order arithmetic
+    throughout (:func:`~ellipse_planner.fixed_order.cholesky_solve`).
+    """
+    f, g, H = fun(x, True)
+    lam = 1e-3
+    for _ in range(max_iter):
+        free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
+        if not np.max(np.abs(np.where(free, g, 0.0))) > gtol:
+            return x
+        idx = np.flatnonzero(free)
+        Hf = H[np.ix_(idx, idx)]
+        diag = np.maximum(np.diag(Hf), 1e-8 * max(1.0, float(np.max(np.abs(np.diag(Hf))))))
+        while True:
+            if lam > 1e16:
+                return x  # no step decreases f: it is flat to rounding near x
+            try:
+                d = cholesky_solve(Hf + lam * np.diag(diag), -g[idx])
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            xn = x.copy()
+            xn[idx] += d
+            xn = np.clip(xn, lo, hi)
+            if np.array_equal(xn, x):
+                return x  # the step is below rounding: converged as far as doubles allow
+            fn = fun(xn, False)[0]
+            if fn < f:
+                lam = max(lam / 3.0, 1e-12)
+                break
+            lam *= 10.0
+        x = xn
+        f, g, H = fun(x, True)
+    warnings.warn(f"refine: no convergence to gtol = {gtol:g} in {max_iter} iterations; the "
+                  f"path is returned as it is (the planner certifies it either way)",
+                  RuntimeWarning, stacklevel=3)
     return x

@@ -99,6 +99,7 @@ __all__ = [
 
 N_DIRECTIONS = 32  # K: normals of the hull polygon (a multiple of 4, so the box's are among them)
 N_ROTATIONS = 8    # J: pieces of theta_U's interval for the "exact" set
+_BOX_COS, _BOX_SIN = np.array([1.0, 0.0]), np.array([0.0, 1.0])  # box normals (body frame)
 
 
 def _check_counts(n_directions, n_rotations):
@@ -127,6 +128,31 @@ def _supports(a, b, theta, h, k, alpha, lo, hi):
     theta = np.asarray(theta, dtype=float)
     beta = theta.reshape(theta.shape + (1,) * alpha.ndim) + alpha
     return ell + h * np.abs(np.cos(beta)) + k * np.abs(np.sin(beta))
+
+
+def _slab_penalty(support, cos, sin, u, v):
+    """Inside penalty ``1 / sum_i z_i^-2`` of the polygon ``{|n_i . p| <= H_i}`` and its
+    partial derivatives along ``u`` and ``v``, where the ``z_i`` are the ``2 D`` slacks
+    ``H_i -+ n_i . p`` (``support`` ``(..., D)``, ``n_i = (cos_i, sin_i)``).
+
+    Zero outside (some ``z_i <= 0``); inside it lies between ``min z^2 / (2 D)`` and
+    ``min z^2``, and it is smooth everywhere inside, the diagonals to the corners included
+    (a penalty on ``min z`` has a kink there).  Its gradient ``2 P^2 z_i^-3`` per slack tends to
+    zero at the boundary, so the penalty is continuously differentiable across it too.  Only
+    element-wise arithmetic and last-axis sums: the same bits on every CPU
+    (:mod:`~ellipse_planner.fixed_order`).
+    """
+    proj = u[..., None] * cos + v[..., None] * sin
+    z = np.concatenate([support - proj, support + proj], axis=-1)  # (..., 2 D)
+    inside = (z > 0).all(axis=-1)
+    zs = np.where(inside[..., None], z, 1.0)
+    with np.errstate(over="ignore", divide="ignore"):
+        pen = np.where(inside, 1.0 / np.add.reduce(1.0 / (zs * zs), axis=-1), 0.0)
+        # dP/dz_i = 2 P^2 / z_i^3 = 2 (P / z_i)^2 / z_i, which cannot overflow (P <= z_i^2)
+        r = pen[..., None] / zs
+        dz = np.where(inside[..., None], 2.0 * r * r / zs, 0.0)
+    d = dz[..., cos.size:] - dz[..., :cos.size]  # d proj: -1 on H - proj, +1 on H + proj
+    return pen, np.add.reduce(d * cos, axis=-1), np.add.reduce(d * sin, axis=-1)
 
 
 def _polygon_radius(rel, alpha, support):
@@ -235,6 +261,20 @@ class SafeSet:
         dv = (self.values(grid, u, v + eps, o, ti) - self.values(grid, u, v - eps, o, ti))
         return val, du / (2 * eps), dv / (2 * eps)
 
+    def penalty(self, grid, u, v, o, ti, delta):
+        """A penalty for being inside the set grown by ``delta`` [length], continuously
+        differentiable in ``(u, v)``, and its partial derivatives along ``u`` and ``v``.
+
+        For the smooth families' local refinement (:func:`~ellipse_planner.refine.refine`).
+        Zero outside, positive inside, of the order of the squared depth.  Default
+        ``max(values + delta, 0)^2``: as smooth as :meth:`values` is, which for a min or max of
+        terms means not twice differentiable where the active term changes.  A set that is an
+        intersection of slabs overrides it with :func:`_slab_penalty`, smooth inside.
+        """
+        val, du, dv = self.values_and_gradient(grid, u, v, o, ti)
+        ex = np.maximum(val + delta, 0.0)
+        return ex * ex, 2.0 * ex * du, 2.0 * ex * dv
+
     def clearance(self, obstacle, p, t, margin=0.0):
         """Clearance (minus the margin function, positive outside) of points ``p`` ``(n, 2)``
         at times ``t`` ``(n,)``, and their distance to the nominal centre."""
@@ -282,6 +322,10 @@ class BoxSet(SafeSet):
         side_u = au <= av
         return (np.minimum(au, av), np.where(side_u, -np.sign(u), 0.0),
                 np.where(side_u, 0.0, -np.sign(v)))
+
+    def penalty(self, grid, u, v, o, ti, delta):
+        half = np.stack(np.broadcast_arrays(grid.half_u[o, ti], grid.half_v[o, ti]), axis=-1)
+        return _slab_penalty(half + delta, _BOX_COS, _BOX_SIN, u, v)
 
     def clearance(self, obstacle, p, t, margin=0.0):
         # The paper's box in the form certify has always used (bit for bit).
@@ -335,6 +379,14 @@ class HullSet(BoxSet):
     def values_and_gradient(self, grid, u, v, o, ti, eps=1e-7):
         return SafeSet.values_and_gradient(self, grid, u, v, o, ti, eps)
 
+    def penalty(self, grid, u, v, o, ti, delta):
+        # The box's two slabs and the hull's D: one polygon.
+        half = np.stack(np.broadcast_arrays(grid.half_u[o, ti], grid.half_v[o, ti]), axis=-1)
+        tb = grid.tables
+        support = np.concatenate([half, tb["supports_hull"][o, ti]], axis=-1) + delta
+        return _slab_penalty(support, np.r_[_BOX_COS, tb["cos_hull"]],
+                             np.r_[_BOX_SIN, tb["sin_hull"]], u, v)
+
     def radius(self, psi, a, b, theta, h, k, theta_bound):
         rho = BoxSet.radius(self, psi, a, b, theta, h, k, theta_bound)
         rel = np.asarray(psi, dtype=float)[..., None] - theta
@@ -368,6 +420,10 @@ class ExactSet(HullSet):
         tb = grid.tables
         proj = np.abs(u[..., None] * tb["cos_exact"] + v[..., None] * tb["sin_exact"])
         return (tb["supports_exact"][o, ti] - proj[..., None, :]).min(axis=-1).max(axis=-1)
+
+    def penalty(self, grid, u, v, o, ti, delta):
+        # The hull cut by a union of pieces, not one polygon: the default penalty.
+        return SafeSet.penalty(self, grid, u, v, o, ti, delta)
 
     def values(self, grid, u, v, o, ti):
         return np.minimum(super().values(grid, u, v, o, ti), self._pieces(grid, u, v, o, ti))

@@ -1,0 +1,87 @@
+"""Small linear algebra in a fixed order of operations: the same bits on every CPU.
+
+Beyond the paper.  numpy's ``@``, ``dot`` and ``einsum`` and scipy's optimisers call BLAS and
+LAPACK, and OpenBLAS picks its kernels by CPU (``OPENBLAS_CORETYPE``): they add the same
+products in a different order, or fuse them, so their last bits differ from one machine to
+the next.  Where those bits feed a local optimisation whose path they can steer (the smooth
+families' refinement, :mod:`ellipse_planner.refine`), the products here are used instead.
+Each is built only from numpy's element-wise ``*``, ``+``, ``/`` and ``sqrt``, which IEEE 754
+rounds exactly (so SIMD width does not matter), and from reductions along the last,
+contiguous axis, whose order numpy fixes (pairwise summation) whatever the CPU.
+
+The cost is speed: these are meant for the small operands of a local step (tens of control
+points, hundreds of samples), not for populations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["cholesky_solve", "dot", "matmul", "matvec"]
+
+
+def dot(a, b):
+    """``sum(a * b)`` of two 1-d arrays, summed in numpy's fixed pairwise order."""
+    return float(np.add.reduce(np.ascontiguousarray(np.multiply(a, b)), axis=-1))
+
+
+def matvec(a, v):
+    """``a @ v`` for ``a`` ``(m, k)`` and ``v`` ``(k,)``: ``(m,)``."""
+    return np.add.reduce(np.ascontiguousarray(np.multiply(a, v[None, :])), axis=-1)
+
+
+def matmul(a, b):
+    """``a @ b`` for ``a`` ``(m, k)`` and ``b`` ``(k, n)``: ``(m, n)``.
+
+    When ``k n`` is small (a basis times a few control points) each output column is built
+    by adding ``a``'s columns times ``b``'s entries one after the other; otherwise every entry
+    is summed over the contiguous last axis of ``a[:, None, :] * b.T[None]`` (``m k n``
+    doubles of memory).  Either order is fixed.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    m, k = a.shape
+    n = b.shape[1]
+    if k == 0:
+        return np.zeros((m, n))
+    if k * n <= 64:
+        cols = np.ascontiguousarray(a.T)  # (k, m)
+        out = np.empty((n, m))
+        for j in range(n):
+            acc = cols[0] * b[0, j]
+            for i in range(1, k):
+                acc += cols[i] * b[i, j]
+            out[j] = acc
+        return np.ascontiguousarray(out.T)
+    prod = np.multiply(a[:, None, :], np.ascontiguousarray(b.T)[None, :, :])
+    return np.add.reduce(prod, axis=-1)
+
+
+def cholesky_solve(a, b):
+    """Solve ``a x = b`` for a symmetric positive definite ``a`` ``(n, n)`` and ``b`` ``(n,)`` or
+    ``(n, r)``, by the Cholesky factor computed row by row in Python (``n`` up to a few tens).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        When ``a`` is not positive definite to working precision.
+    """
+    a = np.array(a, dtype=float)
+    n = a.shape[0]
+    low = np.zeros_like(a)
+    for i in range(n):
+        for j in range(i + 1):
+            s = a[i, j] - dot(low[i, :j], low[j, :j])
+            if i == j:
+                if not s > 0:
+                    raise np.linalg.LinAlgError("matrix is not positive definite")
+                low[i, i] = np.sqrt(s)
+            else:
+                low[i, j] = s / low[j, j]
+    y = np.array(b, dtype=float)
+    vec = y.ndim == 1
+    y = y.reshape(n, -1)
+    for i in range(n):  # L y = b
+        y[i] = (y[i] - matvec(np.ascontiguousarray(y[:i].T), low[i, :i])) / low[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        y[i] = (y[i] - matvec(np.ascontiguousarray(y[i + 1:].T), low[i + 1:, i])) / low[i, i]
+    return y[:, 0] if vec else y
