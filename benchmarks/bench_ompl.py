@@ -599,6 +599,10 @@ def main(argv=None):
     parser.add_argument("--seeds", type=int, default=len(SEEDS),
                         help="number of seeds per configuration (0..N-1; default 20)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="JSON file to write")
+    parser.add_argument("--only", choices=sorted({c[0] for c in CONFIGS}),
+                        help="re-run only this planner's configurations and merge them into "
+                             "the existing --out file, keeping the other planners' runs "
+                             "(recorded under 'rerun' in the JSON)")
     parser.add_argument("--worker", nargs=3, metavar=("PLANNER", "SEED", "BUDGET"),
                         help=argparse.SUPPRESS)  # internal: one run in this process
     args = parser.parse_args(argv)
@@ -613,15 +617,24 @@ def main(argv=None):
     check_table(scenario, SpaceTimeProblem(scenario).table)
     load_before = os.getloadavg()
     runs = []
+    configs = [c for c in CONFIGS if args.only in (None, c[0])]
+    kept, previous = [], None
+    if args.only:
+        previous = json.loads(args.out.read_text())
+        kept = [r for r in previous["runs"] if r["planner"] != args.only]
     # Seed-major order interleaves the configurations, so load drift spreads over all.
     for seed in range(args.seeds):
-        for name, budget in CONFIGS:
+        for name, budget in configs:
             run = analyse(scenario, launch(name, seed, budget))
             runs.append(run)
             length = f"{run['length']:.4f}" if run["success"] else "failed"
             print(f"{name} {budget:g} s seed {seed}: {length}, plan {run['plan_time']:.3f} s, "
                   f"total {run['total_time']:.2f} s", file=sys.stderr)
     load_after = os.getloadavg()
+    if args.only:
+        order = {c: i for i, c in enumerate(CONFIGS)}  # the full run's order of rows
+        runs = sorted(kept + runs, key=lambda r: (r["seed"],
+                                                  order[(r["planner"], r["budget"])]))
     rows = summary_rows(runs)
     out = {
         "description": "OMPL 2.0.1 RRTConnect and RRT* on the paper scenario's boxes "
@@ -638,6 +651,13 @@ def main(argv=None):
         "ellipse_planner": importlib.metadata.version("ellipse-planner"),
         "platform": platform.platform(),
     }
+    if args.only:
+        # The other planners' runs, and the load and versions they ran under, are kept.
+        for key in ("load_before", "load_after", "platform"):
+            out[key] = previous[key]
+        out["rerun"] = dict(previous.get("rerun", {}), **{args.only: {
+            "load_before": load_before, "load_after": load_after,
+            "ellipse_planner": out["ellipse_planner"]}})
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     print(markdown_table(rows))
     print(f"\nload average before {load_before}, after {load_after}; wrote {args.out}")

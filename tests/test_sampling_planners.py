@@ -48,7 +48,7 @@ def test_compare_lengths_is_scipy_mann_whitney_and_numpy_percentiles(results):
     assert c["difference"] == pytest.approx(np.median(b) - np.median(a))
     # the numbers the notebook and the READMEs quote
     assert round(c["b"]["median"], 4) == 1.4414  # RRT* 5 s, certified runs only
-    assert round(c["difference"], 3) == 0.005
+    assert round(c["difference"], 3) == 0.006
     assert c["p"] < 0.01
     swapped = compare_lengths(results, a=("RRTstar", 5.0), b=("ours", 0.0))
     assert swapped["p"] == pytest.approx(c["p"]) and swapped["u"] == 20 * 19 - c["u"]
@@ -85,6 +85,6 @@ def test_readmes_quote_the_comparison_with_rrt_star(results):
     c = compare_lengths(results)
     for text in (BENCH_README, README):
         assert f"{c['b']['median']:.4f}" in text  # certified-only median
-        assert f"p = {c['p']:.3f}" in text
+        assert f"p = {c['p']:.1e}" in text
     assert "slows every planner alike" not in README
     assert "cannot go below about 1.52" not in README + BENCH_README
