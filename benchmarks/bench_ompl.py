@@ -114,9 +114,15 @@ GOAL_THRESHOLD = 1e-9  # goal region radius [length]: only states exactly at the
 COARSE = 16           # stride of the motion validator's first, coarse pass [grid samples]
 GOAL_SAMPLES = 1_000_000  # maxSampleCount: no practical cap on goal samples
 CONFIGS = (("ours", 0.0), ("RRTConnect", 1.0), ("RRTstar", 1.0),
-           ("RRTstar", 5.0))  # (planner, budget [s]; ours has no time budget)
+           ("RRTstar", 5.0), ("paper-length", 0.0))  # (planner, budget [s]; ours: none)
 OURS = {"order": 4, "control_points": 7, "free_arrival": True}  # our family (run_ours)
-LABELS = {"ours": "**ours**: cubic B-spline, 7 control points, free arrival, certified"}
+# The paper's own family (linear spline, 3 free knots per axis, arrival at 7 s) minimising
+# length instead of the paper's fitness, with scipy's DE (issue 18): what the family can do.
+PAPER_LENGTH = {"cost": "length", "minimizer": "de", "margin": 0.003}
+OUR_PLANNERS = ("ours", "paper-length")
+LABELS = {"ours": "**ours**: cubic B-spline, 7 control points, free arrival, certified",
+          "paper-length": "the paper's family minimising length (DE), arrival at 7 s, "
+                          "certified"}
 T_FINE = np.arange(0.0, 10.0 + 1e-9, 1e-4)  # [s] the exact spline, for the fine-grid check
 SEEDS = tuple(range(20))
 
@@ -478,23 +484,33 @@ def certify_polyline(scenario, path, **kwargs):
     return certify(scenario, np.empty(0), path=PolylineFamily(path), **kwargs)
 
 
-def run_ours(seed):
-    """Our planner on the same problem (paper scenario, boxes, v_max): a JSON-able dict.
+def _our_family(scenario, name):
+    """The path family of one of our planners (``OUR_PLANNERS``)."""
+    from ellipse_planner import bspline_path, paper_path
 
-    ``OURS``: a clamped cubic B-spline with 7 control points and a free arrival time,
-    minimising the length (``plan(..., path=bspline_path(...), v_max=V_MAX)``).  The path
+    return bspline_path(scenario, **OURS) if name == "ours" else paper_path(scenario)
+
+
+def run_ours(seed, name="ours"):
+    """One of our planners on the same problem (paper scenario, boxes, v_max): a JSON-able dict.
+
+    ``"ours"`` (``OURS``): a clamped cubic B-spline with 7 control points and a free arrival
+    time, minimising the length (``plan(..., path=bspline_path(...), v_max=V_MAX)``).
+    ``"paper-length"`` (``PAPER_LENGTH``): the paper's family minimising length with DE
+    (``plan(..., cost="length", minimizer="de", margin=0.003, v_max=V_MAX)``).  The path
     is recorded as ``[t, x, y]`` rows every 0.01 s (for the figure); the analysis uses the
     exact spline.
     """
-    from ellipse_planner import bspline_path, plan
+    from ellipse_planner import plan
     from ellipse_planner.cli import path_samples
 
     t_enter = time.perf_counter()
     sc = paper_scenario()
-    family = bspline_path(sc, **OURS)
+    family = _our_family(sc, name)
+    options = {} if name == "ours" else PAPER_LENGTH
     t0 = time.perf_counter()
-    res = plan(sc, rng=seed, path=family, v_max=V_MAX)
-    return {"planner": "ours", "seed": seed, "budget": 0.0, "success": bool(res.certified),
+    res = plan(sc, rng=seed, path=family, v_max=V_MAX, **options)
+    return {"planner": name, "seed": seed, "budget": 0.0, "success": bool(res.certified),
             "plan_time": time.perf_counter() - t0, "simplify_time": 0.0,
             "setup_time": t0 - t_enter, "x": res.x.tolist(),
             "path": path_samples(family, res.x), "raw_path": path_samples(family, res.x),
@@ -511,10 +527,8 @@ def analyse(scenario, run):
         return run
     path = PolylinePath(run["path"])
     raw = PolylinePath(run["raw_path"])
-    if run["planner"] == "ours":
-        from ellipse_planner import bspline_path
-
-        family, x = bspline_path(scenario, **OURS), np.asarray(run["x"])
+    if run["planner"] in OUR_PLANNERS:
+        family, x = _our_family(scenario, run["planner"]), np.asarray(run["x"])
         cert = certify(scenario, x, path=family, v_max=V_MAX)
         exact = PolylinePath(np.column_stack(
             [T_FINE, family.positions(x, T_FINE)[0]]))  # the spline on the fine grid
@@ -608,8 +622,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.worker:
         name, seed, budget = args.worker
-        run = run_ours(int(seed)) if name == "ours" else run_worker(name, int(seed),
-                                                                     float(budget))
+        run = (run_ours(int(seed), name) if name in OUR_PLANNERS
+               else run_worker(name, int(seed), float(budget)))
         print(json.dumps(run))
         return
     scenario = paper_scenario()

@@ -18,7 +18,8 @@ __all__ = ["LABELS", "compare_lengths", "find_results", "label", "lengths", "loa
 
 #: Table labels of the benchmark's planners.
 LABELS = {"ours": "ours (cubic, certified)", "RRTConnect": "RRTConnect + simplify",
-          "RRTstar": "RRT* + simplify"}
+          "RRTstar": "RRT* + simplify",
+          "paper-length": "paper's family, length (DE, certified)"}
 
 
 def label(entry):
