@@ -172,12 +172,15 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     gradient there are zero whenever the goal is clear by ``delta`` (which any feasible path
     needs).  No term jumps when ``T`` crosses a sample.
 
-    The start (the lattice path's fit, or a minimizer's point) is close to feasible, so one
-    large weight suffices; a small first weight would let the path cut through the sets and
-    lose the start's route.  The minimiser (:func:`_newton`) is a projected Newton method on
-    the Gauss-Newton Hessian (the exact Hessian for the length, ``grad P grad P^T / 2 P`` per
-    penalised pair), damped Levenberg-Marquardt style, run for each weight until every free
-    component of the gradient is at most ``gtol``.  The sampled penalty has shallow local
+    The start (the lattice path's fit, or a minimizer's point) is close to feasible, so the
+    weights start large: a small first weight (10, say) would let the path cut through the
+    sets and lose the start's route.  The last weight, 1e6, leaves the path inside the grown
+    sets by far less than the margin.  The minimiser (:func:`_newton`) is a projected Newton
+    method on the Gauss-Newton Hessian (the exact Hessian for the length,
+    ``grad P grad P^T / 2 P`` per penalised pair), damped Levenberg-Marquardt style.  The last
+    weight's run stops when every free component of the gradient is at most ``gtol`` (or
+    when no step changes ``x`` any more, at the rounding floor); the weights before it only
+    bring the start near its minimum, to a gradient of 1e-3.  The sampled penalty has shallow local
     minima about a sample's travel apart (``|v| dt``), so a start a rounding error away can in
     principle settle in a neighbouring one; what makes the result the same on every machine
     is that every product on this path is computed in a fixed order
