@@ -73,7 +73,11 @@ def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
     """
     path, v_max = obj.path, obj.v_max
     domain = scenario.domain
-    cands = []
+
+    def certify_refined(xs):  # refined points: certified even if they touch the grown sets
+        return certify_best(scenario, xs, obj(xs), obj, n_certify=n_certify, v_max=v_max,
+                            sampled_safe_only=False)
+
     if seed == "lattice":
         # Without a speed limit the lattice moves at most 4x the straight line's mean speed.
         v_lat = v_max if v_max is not None else 4.0 * float(
@@ -82,10 +86,8 @@ def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
         rows = space_time_seed(obj, v_max=v_lat, h=LATTICE_H * jitter[0],
                                dt=LATTICE_DT * jitter[1])
         if rows is not None:
-            cands.append(refine(obj, fit_to_samples(path, rows, domain), v_max=v_max))
-            chosen, cert = certify_best(scenario, np.array(cands), obj(np.array(cands)), obj,
-                                        n_certify=n_certify, v_max=v_max,
-                                        sampled_safe_only=False)
+            x = refine(obj, fit_to_samples(path, rows, domain), v_max=v_max)
+            chosen, cert = certify_refined(x[None])
             if chosen is not None:
                 return chosen, cert, None
     res = fmin(obj, path.bounds(domain), rng=gen, **options)
@@ -97,9 +99,7 @@ def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
             top.append(x)
         if len(top) == N_REFINE:
             break
-    refined = np.array([refine(obj, x, v_max=v_max) for x in top])
-    chosen, cert = certify_best(scenario, refined, obj(refined), obj, n_certify=n_certify,
-                                v_max=v_max, sampled_safe_only=False)
+    chosen, cert = certify_refined(np.array([refine(obj, x, v_max=v_max) for x in top]))
     if chosen is None:
         chosen, cert = certify_best(scenario, pop, pop_fun, obj, n_certify=n_certify,
                                     v_max=v_max)

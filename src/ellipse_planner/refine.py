@@ -206,6 +206,9 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     every = np.arange(t.size)
     boxed = isinstance(safe_set, BoxSet)  # the hull and the exact set are boxes' subclasses
     c2 = path.derivative_factors() ** 2 if v_max is not None else None
+    # d diff_i / d P_j for the inner points (x or y alike): diff_i = P_{i+1} - P_i
+    incidence = np.eye(path.n_control - 1, path.n_control, 1)[:, 1:-1] \
+        - np.eye(path.n_control - 1, path.n_control)[:, 1:-1]
     m = path.n_control - 2
     nvar = 2 * m + int(path.free_arrival)
 
@@ -262,17 +265,10 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             q2 = c2 * (diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]) / (T * T)
             over = np.maximum(q2 - v_max * v_max, 0.0)
             value += w * dot(over, over)
-            # d q2 / d x: control-point differences, and -2 q2 / T for T
+            # d q2 / d x: through the differences (incidence), and -2 q2 / T for T
             dq = np.zeros((q2.size, nvar))
             for a in range(2):
-                g_d = 2.0 * c2 * diff[:, a] / (T * T)  # d q2_i / d diff_i[a]
-                cols = a * m + np.arange(m)
-                # diff_i = P_{i+1} - P_i; inner P_j is x column j - 1
-                idx = np.arange(q2.size)
-                up = (idx >= 0) & (idx < m)  # P_{i+1} inner when i + 1 in 1..m
-                dq[idx[up], cols[idx[up]]] += g_d[up]
-                dn = (idx >= 1) & (idx <= m)  # P_i inner when i in 1..m
-                dq[idx[dn], cols[idx[dn] - 1]] -= g_d[dn]
+                dq[:, a * m:(a + 1) * m] = (2.0 * c2 * diff[:, a] / (T * T))[:, None] * incidence
             if path.free_arrival:
                 dq[:, -1] = -2.0 * q2 / T
             grad += matvec(np.ascontiguousarray(dq.T), 2.0 * w * over)
