@@ -13,6 +13,17 @@ goal (1, 1) at any arrival time up to the horizon (10 s), speed <= ``V_MAX`` = 1
 [length/s].  After arrival the robot waits at the goal until the horizon, and the wait must be
 clear too.
 
+``--gallery`` (issue 19, item 5) plans the same problem on every scene of
+:data:`GALLERY_SCENES`, given as ``ellipse_planner.scenario_from_spec`` specs: ``paper``,
+``gallery:crossing`` (8 vehicles), ``gallery:narrow-gap`` (12 ellipses in two walls),
+``gallery:crowd:50`` and ``gallery:crowd:200``, all with layout seed 0 and the entry's
+default uncertainty (h = k = 0.02 for the paper and crossing, 0.01 for the gap, 0.005 for
+the crowds; Theta = 10 deg).  Domain, start, goal, horizon and ``t_wait`` come from each
+scenario; today all five share the unit square, (0, 0) to (1, 1) and 10 s, and the gallery
+keeps every box 0.05 from the start and goal, so ``t_wait`` = 0 on all five (the parent
+prints it per scene and records it in the JSON).  Each scene's box table is checked
+(:func:`check_table`) before its runs.
+
 OMPL model
 ----------
 - State space ``RealVectorStateSpace(3)`` of ``(x, y, tau)``, ``tau = t / horizon`` in
@@ -35,15 +46,58 @@ OMPL model
   uniformly on ``[t_earliest, horizon]``, ``t_earliest = max(|goal - start| / V_MAX,
   t_wait)``.
 - Objective: plane length only (time is free), a ``OptimizationObjective`` subclass; the
-  ``PathLengthOptimizationObjective`` would count tau as length too.
+  ``PathLengthOptimizationObjective`` would count tau as length too.  InformedRRT* gets the
+  same costs through :class:`PlaneLengthInformed` (below).
 
-Planners (every configuration, seeds 0..19, one fresh process per run)
-----------------------------------------------------------------------
+InformedRRT* in OMPL 2.0.1's bindings
+-------------------------------------
+InformedRRT* samples only states that could lie on a shorter path, ``f(s) = motionCostHeuristic(
+start, s) + costToGo(s, goal) < best cost``, and prunes its tree with the same bound.  Three
+facts of the 2.0.1 bindings decide how that can be set up for the plane-length objective
+(checked here, against the C++ source of tag 2.0.1):
+
+- ``costToGo`` is not virtual in C++: it calls the heuristic set by ``setCostToGoHeuristic``,
+  or returns 0.  A Python override of ``costToGo`` is never called by the planner (counted:
+  0 calls in a 3 s run), and ``setCostToGoHeuristic`` takes no Python callable (TypeError).
+  So with :class:`PlaneLength` InformedRRT*'s bound is the distance from the start alone,
+  which a unit-square problem never exceeds (every point is within sqrt(2) of the start):
+  informed sampling and pruning reject nothing (7 of 8 trial runs of 5 s, on the paper
+  scene and crossing, ended at RRT*'s length to the last digit).
+- ``PathLengthOptimizationObjective`` does set a C++ heuristic, ``goalRegionCostToGo``:
+  ``distanceGoal(s)`` of the goal minus its threshold, and ``AnyTimeGoal.distanceGoal`` is
+  the plane distance to the goal.  Its Python subclass :class:`PlaneLengthInformed`
+  overrides the motion costs with plane length (the trampoline binds them) and keeps that
+  heuristic: ``f(s)`` = plane distance start-s-goal, the plane-length informed set (an
+  ellipse in x, y, any tau).
+- That class's own informed sampler, ``PathLengthDirectInfSampler`` (not overridable from
+  Python), samples a prolate hyperspheroid in (x, y, tau) under the 3-d distance, which is
+  wrong for plane length, and it enumerates ``maxSampleCount`` goal states (1e6 here: no
+  state in 3 s).  So the worker turns informed sampling off and OMPL's sample rejection on
+  (``setInformedSampling(False)``, then ``setSampleRejection(True)``): a
+  ``RejectionInfSampler`` draws uniform states and keeps those with ``f(s) < best cost``,
+  the very sampler OMPL falls back to for any objective without a direct one.  Everything
+  else is InformedRRT*'s own set-up: tree pruning, admissible cost-to-come, pruned measure,
+  100 sampling attempts, and ``delay_collision_checking`` on as for RRT*.
+
+Planners (every configuration, one fresh process per run)
+---------------------------------------------------------
+The paper scene (default mode, seeds 0..19, :data:`CONFIGS`):
+
 - ``RRTConnect``: stops at its first exact solution (budget 1 s), then ``PathSimplifier``.
 - ``RRTstar`` with budgets 1 s and 5 s: uses the whole budget, then ``PathSimplifier``.
-The simplifier gets the goal region (so it may move the arrival time) and the length
-objective, and at most ``SIMPLIFY_TIME`` = 1 s.  Defaults otherwise (range 0.2 x the space's
-extent, goal bias 0.05).
+- ours, and the paper's family minimising length (:func:`run_ours`).
+
+The gallery (``--gallery``, seeds 0..9, :func:`scene_configs`), on every scene:
+
+- ours (:func:`run_ours`), ``RRTConnect`` 1 s first solution, ``RRTstar`` 5 s and
+  ``InformedRRTstar`` 5 s, all three then simplified; on the crowds also ``InformedRRTstar``
+  30 s.  ``--budget-scale`` multiplies the OMPL budgets (not the simplifier's cap, and ours
+  has no budget), for smoke tests.
+
+The order is seed-major, and within a seed every scene's configurations in turn, so that a
+drift in the machine's load spreads over all of them.  The simplifier gets the goal region
+(so it may move the arrival time) and the length objective, and at most ``SIMPLIFY_TIME`` =
+1 s.  Defaults otherwise (range 0.2 x the space's extent, goal bias 0.05).
 
 Measured per run
 ----------------
@@ -59,6 +113,21 @@ Measured per run
 - ``certify``: the package's continuous-time proof on ``[0, horizon]`` (the wait included),
   through the thin shim :func:`certify_polyline` that presents the polyline as today's path
   family.
+- Ours also: ``fallback``, whether the GA ran (the space-time lattice seed did not certify),
+  and ``speed_bound``, the spline's top speed bound [length/s].  Ours' ``success`` is
+  ``certified`` (``plan`` returns a path either way).
+
+Gallery summary and paired test
+-------------------------------
+Per (scene, planner, budget) (:func:`gallery_rows`): runs, found, certified, fine-grid
+clear, median and best length (of the runs that found a path), median and worst time (the
+worker's ``plan_time + simplify_time``: ``plan`` for ours, ``solve`` then the simplifier for
+OMPL), median process time, and for ours how often the GA ran.  Per scene, ours against each
+OMPL configuration (:func:`paired_tests`): on the seeds where both found a path, the lengths'
+differences (ours minus theirs), their median, how many seeds ours was shorter, and
+``scipy.stats.wilcoxon``'s two-sided signed-rank p-value (its defaults: zero differences
+dropped; all differences zero gives p = 1); :func:`verdict` turns a row into "beats",
+"ties" or "loses" for the README text.  With fewer than 6 pairs no p-value reaches 0.05.
 
 OMPL 2.0.1 quirks handled here
 ------------------------------
@@ -76,9 +145,31 @@ OMPL 2.0.1 quirks handled here
 - At exit nanobind reports "leaked instances" on stderr; harmless for a process that ends,
   so the parent keeps a worker's stderr only when it fails.
 
-Run: ``.venv/bin/python benchmarks/bench_ompl.py`` (about 3 minutes on 2 cores; runs one
-worker at a time so that the timings do not compete; progress on stderr; writes
-``benchmarks/results_ompl.json`` and prints a markdown table).
+Run
+---
+``.venv/bin/python benchmarks/bench_ompl.py``: the paper scene (about 3 minutes on 2 cores;
+writes ``benchmarks/results_ompl.json`` and prints a markdown table).
+
+``.venv/bin/python benchmarks/bench_ompl.py --gallery``: every gallery scene, 10 seeds
+(writes ``benchmarks/results_ompl_gallery.json``, prints the summary and the paired tests as
+markdown tables).  Expected time on 2 idle cores, about 2 hours:
+
+- OMPL's budgets: 10 seeds x (5 scenes x (1 + 5 + 5) s + 2 crowds x 30 s), 19 minutes;
+- start-up, box tables and the parent's checks: about 2 s a run on the small scenes, 12 s
+  on crowd:200 (its box table takes about 5 s to build, its fine-grid check as long), about
+  18 minutes;
+- ours' planning: on seed 0, when this was written, 3 s (paper), 1 s (crossing), 12 s
+  (narrow gap), 5 s (crowd:50) and about 500 s (crowd:200, where the lattice seed did not
+  certify, the GA ran, and the result did not certify either), about 1 h 30 min.
+
+The parent prints its estimate at the start (:func:`estimated_seconds`) and a revised one
+after every seed.  ``--scenes`` picks a subset, ``--seeds N`` changes the count,
+``--budget-scale 0.05`` gives a smoke test (``--seeds 1``: about 12 minutes, 8 of them ours
+on crowd:200), and ``--only PLANNER`` re-runs one planner on ``--scenes`` and merges it
+into the existing ``--out`` file (recorded under 'rerun' as "PLANNER SCENE").
+
+Both modes run one worker at a time so that the timings do not compete, and print progress
+on stderr.
 """
 
 from __future__ import annotations
@@ -100,11 +191,19 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 from polyline_path import PolylineFamily, PolylinePath
+from scipy.stats import wilcoxon
 
-from ellipse_planner import certify, ellipse_extent, paper_scenario, safe_set_value
+from ellipse_planner import (
+    certify,
+    ellipse_extent,
+    paper_scenario,
+    safe_set_value,
+    scenario_from_spec,
+)
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results_ompl.json"
+RESULTS_GALLERY = HERE / "results_ompl_gallery.json"
 
 V_MAX = 1.5            # robot's speed limit [length/s]
 DT_CHECK = 5e-4        # motion validator's time grid [s]
@@ -123,8 +222,22 @@ OUR_PLANNERS = ("ours", "paper-length")
 LABELS = {"ours": "**ours**: cubic B-spline, 7 control points, free arrival, certified",
           "paper-length": "the paper's family minimising length (DE), arrival at 7 s, "
                           "certified"}
-T_FINE = np.arange(0.0, 10.0 + 1e-9, 1e-4)  # [s] the exact spline, for the fine-grid check
 SEEDS = tuple(range(20))
+# --gallery: the scenes (scenario_from_spec specs), their configurations and seeds.
+GALLERY_SCENES = ("paper", "gallery:crossing", "gallery:narrow-gap", "gallery:crowd:50",
+                  "gallery:crowd:200")
+GALLERY_CONFIGS = (("ours", 0.0), ("RRTConnect", 1.0), ("RRTstar", 5.0),
+                   ("InformedRRTstar", 5.0))  # (planner, budget [s]) on every scene
+CROWD_CONFIGS = (("InformedRRTstar", 30.0),)  # and on the crowds only
+GALLERY_SEEDS = 10
+ANYTIME = ("RRTstar", "InformedRRTstar")  # planners that use their whole budget
+ALPHA = 0.05  # significance level of verdict()
+# For the estimate printed at the start only: a worker's start-up and imports [s] (besides
+# its box table and the parent's fine-grid check, each about as long as the parent's set-up
+# of the scene), and ours' plan() on seed 0, measured 2026-12-17 [s].
+RUN_OVERHEAD = 2.0
+OURS_SECONDS = {"paper": 3.0, "gallery:crossing": 1.0, "gallery:narrow-gap": 12.0,
+                "gallery:crowd:50": 5.0, "gallery:crowd:200": 500.0}
 
 
 class BoxTable:
@@ -365,6 +478,30 @@ class PlaneLength(ob.OptimizationObjective):
         return ob.Cost(math.hypot(s[0] - gx, s[1] - gy))
 
 
+class PlaneLengthInformed(ob.PathLengthOptimizationObjective):
+    """:class:`PlaneLength` with a cost-to-go heuristic that OMPL's C++ side sees.
+
+    The costs are plane lengths, as in :class:`PlaneLength`.  The base class's constructor
+    sets the heuristic ``goalRegionCostToGo``: the goal's ``distanceGoal`` (for
+    :class:`AnyTimeGoal` the plane distance) minus its threshold, which InformedRRT*'s
+    rejection sampling and pruning use (module docstring, "InformedRRT*").  Its direct
+    informed sampler measures (x, y, tau) and must not be used: the worker sets
+    ``setInformedSampling(False)`` and ``setSampleRejection(True)``.
+    """
+
+    def stateCost(self, s):
+        return ob.Cost(0.0)
+
+    def motionCost(self, a, b):
+        return ob.Cost(math.hypot(b[0] - a[0], b[1] - a[1]))
+
+    def motionCostHeuristic(self, a, b):
+        return ob.Cost(math.hypot(b[0] - a[0], b[1] - a[1]))
+
+    def motionCostBestEstimate(self, a, b):
+        return ob.Cost(math.hypot(b[0] - a[0], b[1] - a[1]))
+
+
 def path_vertices(path, horizon):
     """A ``PathGeometric``'s states as ``[[t, x, y], ...]`` (t [s] from tau)."""
     out = []
@@ -374,12 +511,13 @@ def path_vertices(path, horizon):
     return out
 
 
-def run_worker(planner_name, seed, budget):
-    """One seeded OMPL run; returns a JSON-able dict.  Call once per fresh process."""
+def run_worker(planner_name, seed, budget, scene="paper"):
+    """One seeded OMPL run on ``scene`` (a ``scenario_from_spec`` spec); returns a JSON-able
+    dict.  Call once per fresh process."""
     t_enter = time.perf_counter()
     ou.RNG.setSeed(seed + 1)  # before any RNG exists; OMPL refuses 0
     ou.setLogLevel(ou.LogLevel.LOG_ERROR)
-    problem = SpaceTimeProblem(paper_scenario())
+    problem = SpaceTimeProblem(scenario_from_spec(scene))
     h = problem.horizon
     xmin, xmax, ymin, ymax = problem.domain
 
@@ -398,14 +536,20 @@ def run_worker(planner_name, seed, budget):
     start = space.allocState()
     start[0], start[1], start[2] = *problem.start, 0.0
     goal = AnyTimeGoal(si, problem)
-    objective = PlaneLength(si, problem.goal)
+    informed = planner_name == "InformedRRTstar"
+    objective = PlaneLengthInformed(si) if informed else PlaneLength(si, problem.goal)
     pdef = ob.ProblemDefinition(si)
     pdef.addStartState(start)
     pdef.setGoal(goal)
     pdef.setOptimizationObjective(objective)
 
     planner = getattr(og, planner_name)(si)
-    if planner_name == "RRTstar":
+    if informed:
+        # Rejection sampling of the plane-length informed set (docstring, "InformedRRT*");
+        # OMPL refuses both options on at once, so this order.
+        planner.setInformedSampling(False)
+        planner.setSampleRejection(True)
+    if planner_name in ANYTIME:
         planner.setDelayCC(True)  # keeps RRT*'s symmetric validity cache harmless (docstring)
         ptc = ob.timedPlannerTerminationCondition(budget)
     else:
@@ -419,10 +563,16 @@ def run_worker(planner_name, seed, budget):
     status = planner.solve(ptc)
     plan_time = time.perf_counter() - t0
     checks_plan = validator.checks
-    out = {"planner": planner_name, "seed": seed, "ompl_seed": int(ou.RNG.getSeed()),
-           "budget": budget, "status": str(status), "success": bool(pdef.hasExactSolution()),
+    out = {"planner": planner_name, "scene": scene, "seed": seed,
+           "ompl_seed": int(ou.RNG.getSeed()), "budget": budget, "status": str(status),
+           "success": bool(pdef.hasExactSolution()),
            "range": planner.getRange(), "plan_time": plan_time, "simplify_time": 0.0,
            "setup_time": t0 - t_enter, "raw_path": None, "path": None}
+    if informed:
+        out["sampling"] = {"informed": planner.getInformedSampling(),
+                           "rejection": planner.getSampleRejection(),
+                           "tree_pruning": planner.getTreePruning(),
+                           "heuristic": objective.hasCostToGoHeuristic()}
     if out["success"]:
         path = pdef.getSolutionPath()
         out["raw_path"] = path_vertices(path, h)
@@ -491,29 +641,34 @@ def _our_family(scenario, name):
     return bspline_path(scenario, **OURS) if name == "ours" else paper_path(scenario)
 
 
-def run_ours(seed, name="ours"):
-    """One of our planners on the same problem (paper scenario, boxes, v_max): a JSON-able dict.
+def run_ours(seed, name="ours", scene="paper"):
+    """One of our planners on the same problem (``scene``'s scenario, boxes, v_max): a
+    JSON-able dict.
 
     ``"ours"`` (``OURS``): a clamped cubic B-spline with 7 control points and a free arrival
     time, minimising the length (``plan(..., path=bspline_path(...), v_max=V_MAX)``).
     ``"paper-length"`` (``PAPER_LENGTH``): the paper's family minimising length with DE
     (``plan(..., cost="length", minimizer="de", margin=0.003, v_max=V_MAX)``).  The path
     is recorded as ``[t, x, y]`` rows every 0.01 s (for the figure); the analysis uses the
-    exact spline.
+    exact spline.  ``fallback``: whether the GA ran (``plan``'s ``fallback``, or before it
+    reported one, ``nit > 0``); ``speed_bound``: the spline's speed bound [length/s].
     """
     from ellipse_planner import plan
     from ellipse_planner.cli import path_samples
 
     t_enter = time.perf_counter()
-    sc = paper_scenario()
+    sc = scenario_from_spec(scene)
     family = _our_family(sc, name)
     options = {} if name == "ours" else PAPER_LENGTH
     t0 = time.perf_counter()
     res = plan(sc, rng=seed, path=family, v_max=V_MAX, **options)
-    return {"planner": name, "seed": seed, "budget": 0.0, "success": bool(res.certified),
+    return {"planner": name, "scene": scene, "seed": seed, "budget": 0.0,
+            "success": bool(res.certified),
             "plan_time": time.perf_counter() - t0, "simplify_time": 0.0,
             "setup_time": t0 - t_enter, "x": res.x.tolist(),
             "path": path_samples(family, res.x), "raw_path": path_samples(family, res.x),
+            "fallback": bool(res.get("fallback", res.nit > 0)),
+            "speed_bound": float(family.speed_bound(res.x)[0]),
             "message": res.message}
 
 
@@ -530,8 +685,9 @@ def analyse(scenario, run):
     if run["planner"] in OUR_PLANNERS:
         family, x = _our_family(scenario, run["planner"]), np.asarray(run["x"])
         cert = certify(scenario, x, path=family, v_max=V_MAX)
+        t_fine = np.arange(0.0, scenario.horizon + 1e-9, DT_FINE)  # [s]
         exact = PolylinePath(np.column_stack(
-            [T_FINE, family.positions(x, T_FINE)[0]]))  # the spline on the fine grid
+            [t_fine, family.positions(x, t_fine)[0]]))  # the spline on the fine grid
         length, top = float(family.length(x)[0]), float(family.speed_bound(x)[0])
         grid = fine_grid_check(scenario, exact)
     else:
@@ -547,11 +703,11 @@ def analyse(scenario, run):
     return run
 
 
-def launch(planner_name, seed, budget):
+def launch(planner_name, seed, budget, scene="paper"):
     """Run one configuration in a fresh Python process; returns the run dict with its
     ``total_time`` [s] (launch to exit) and the 1-minute load average at launch."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", planner_name,
-           str(seed), repr(budget)]
+           str(seed), repr(budget), "--scene", scene]
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -608,24 +764,144 @@ def markdown_table(rows):
     return "\n".join(lines)
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=len(SEEDS),
-                        help="number of seeds per configuration (0..N-1; default 20)")
-    parser.add_argument("--out", type=Path, default=RESULTS, help="JSON file to write")
-    parser.add_argument("--only", choices=sorted({c[0] for c in CONFIGS}),
-                        help="re-run only this planner's configurations and merge them into "
-                             "the existing --out file, keeping the other planners' runs "
-                             "(recorded under 'rerun' in the JSON)")
-    parser.add_argument("--worker", nargs=3, metavar=("PLANNER", "SEED", "BUDGET"),
-                        help=argparse.SUPPRESS)  # internal: one run in this process
-    args = parser.parse_args(argv)
-    if args.worker:
-        name, seed, budget = args.worker
-        run = (run_ours(int(seed), name) if name in OUR_PLANNERS
-               else run_worker(name, int(seed), float(budget)))
-        print(json.dumps(run))
-        return
+# --- gallery mode ------------------------------------------------------------------------
+
+def scene_configs(scene):
+    """The gallery's ``(planner, budget [s])`` configurations on one scene, in run order."""
+    return GALLERY_CONFIGS + (CROWD_CONFIGS if scene.startswith("gallery:crowd") else ())
+
+
+def estimated_seconds(configs, seeds, setup_seconds):
+    """Rough wall time [s] of a gallery run.
+
+    Per run: the budget (ours: ``OURS_SECONDS``), ``RUN_OVERHEAD``, and twice the scene's
+    set-up as the parent measured it (``setup_seconds[scene]``: the worker's box table, then
+    the parent's fine-grid check of the path, which evaluates the boxes as often).
+    """
+    return seeds * sum((OURS_SECONDS[scene] if name in OUR_PLANNERS else budget)
+                       + RUN_OVERHEAD + 2.0 * setup_seconds[scene]
+                       for scene, name, budget in configs)
+
+
+def gallery_rows(runs, scenes):
+    """:func:`summary_rows` per scene, with the scene, the median and worst time [s]
+    (``plan_time + simplify_time``) and, for ours, how many runs fell back to the GA."""
+    rows = []
+    for scene in scenes:
+        group = [r for r in runs if r["scene"] == scene]
+        for row in summary_rows(group):
+            same = [r for r in group if (r["planner"], r["budget"]) == (row["planner"],
+                                                                        row["budget"])]
+            times = [r["plan_time"] + r["simplify_time"] for r in same]
+            ours = row["planner"] in OUR_PLANNERS
+            rows.append({"scene": scene, **row, "median_time": statistics.median(times),
+                         "max_time": max(times),
+                         "fallbacks": sum(r["fallback"] for r in same) if ours else None})
+    return rows
+
+
+def verdict(pair, alpha=ALPHA):
+    """Ours against one OMPL configuration on one scene, from a :func:`paired_tests` row.
+
+    ``"beats"`` when ours' median length over the paired seeds is below theirs and the
+    Wilcoxon p-value is below ``alpha``, ``"loses"`` when above with such a p-value,
+    ``"ties"`` otherwise; ``None`` without pairs.
+    """
+    if pair["n"] == 0:
+        return None
+    if pair["p"] < alpha and pair["median_ours"] != pair["median_theirs"]:
+        return "beats" if pair["median_ours"] < pair["median_theirs"] else "loses"
+    return "ties"
+
+
+def paired_tests(runs, scenes):
+    """Per scene, ours' lengths against each OMPL configuration's, seed by seed.
+
+    On the seeds where both found a path: ``n`` pairs, both medians, the median difference
+    (ours minus theirs) [length], ``ours_shorter`` (seeds), and the two-sided Wilcoxon
+    signed-rank test of the differences (``statistic``, ``p``; p = 1 when every difference
+    is 0, ``None`` without pairs), with its :func:`verdict`.
+    """
+    rows = []
+    for scene in scenes:
+        group = [r for r in runs if r["scene"] == scene and r["success"]]
+        ours = {r["seed"]: r["length"] for r in group if r["planner"] == "ours"}
+        others = dict.fromkeys((r["planner"], r["budget"]) for r in runs
+                               if r["scene"] == scene and r["planner"] not in OUR_PLANNERS)
+        for name, budget in others:
+            theirs = {r["seed"]: r["length"] for r in group
+                      if (r["planner"], r["budget"]) == (name, budget)}
+            seeds = sorted(ours.keys() & theirs.keys())
+            a, b = np.array([ours[s] for s in seeds]), np.array([theirs[s] for s in seeds])
+            d = a - b
+            statistic = p = None
+            if d.size and np.any(d != 0.0):
+                test = wilcoxon(d)
+                statistic, p = float(test.statistic), float(test.pvalue)
+            elif d.size:  # all ties: scipy would drop every difference (and warn)
+                statistic, p = 0.0, 1.0
+            row = {"scene": scene, "planner": name, "budget": budget, "n": len(seeds),
+                   "seeds": seeds,
+                   "median_ours": float(np.median(a)) if seeds else None,
+                   "median_theirs": float(np.median(b)) if seeds else None,
+                   "median_difference": float(np.median(d)) if seeds else None,
+                   "ours_shorter": int(np.sum(d < 0.0)), "statistic": statistic, "p": p}
+            rows.append({**row, "verdict": verdict(row)})
+    return rows
+
+
+def _short_label(name):
+    return "**ours**" if name == "ours" else f"{name} + simplify"
+
+
+def _f(v, fmt):
+    return "–" if v is None else format(v, fmt)
+
+
+def gallery_table(rows):
+    """The gallery summary as a markdown table (fractions out of a configuration's runs)."""
+    lines = ["| scene | planner | budget [s] | found | certified | fine-grid clear "
+             "| median length | best length | median time [s] | worst time [s] "
+             "| GA fallbacks |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        n = r["runs"]
+        ours = r["planner"] in OUR_PLANNERS
+        fallbacks = f"{r['fallbacks']}/{n}" if ours else "–"
+        lines.append(
+            f"| {r['scene']} | {_short_label(r['planner'])} "
+            f"| {'–' if ours else format(r['budget'], 'g')} | {r['success']}/{n} "
+            f"| {r['certified']}/{n} | {r['fine_grid_clear']}/{n} "
+            f"| {_f(r['median_length'], '.4f')} | {_f(r['best_length'], '.4f')} "
+            f"| {r['median_time']:.2f} | {r['max_time']:.2f} "
+            f"| {fallbacks} |")
+    return "\n".join(lines)
+
+
+def paired_table(rows):
+    """The paired tests as a markdown table."""
+    lines = ["| scene | ours against | budget [s] | pairs | median ours | median theirs "
+             "| median difference | ours shorter | p (Wilcoxon) | verdict |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['scene']} | {r['planner']} + simplify | {r['budget']:g} | {r['n']} "
+            f"| {_f(r['median_ours'], '.4f')} | {_f(r['median_theirs'], '.4f')} "
+            f"| {_f(r['median_difference'], '+.4f')} | {r['ours_shorter']}/{r['n']} "
+            f"| {_f(r['p'], '.3g')} | {r['verdict'] or '–'} |")
+    return "\n".join(lines)
+
+
+def _environment():
+    """The machine and the versions a result ran under (for the JSON)."""
+    return {"cpu_count": os.cpu_count(), "python": sys.version.split()[0],
+            "numpy": np.__version__, "ompl": importlib.metadata.version("ompl"),
+            "ellipse_planner": importlib.metadata.version("ellipse-planner"),
+            "platform": platform.platform()}
+
+
+def run_paper(args):
+    """The default mode: :data:`CONFIGS` on the paper scenario, ``args.seeds`` seeds."""
     scenario = paper_scenario()
     # The workers trust their box table; check it once here (outside their timings).
     check_table(scenario, SpaceTimeProblem(scenario).table)
@@ -660,10 +936,7 @@ def main(argv=None):
         "summary": rows,
         "runs": runs,
         "load_before": load_before, "load_after": load_after,
-        "cpu_count": os.cpu_count(), "python": sys.version.split()[0],
-        "numpy": np.__version__, "ompl": importlib.metadata.version("ompl"),
-        "ellipse_planner": importlib.metadata.version("ellipse-planner"),
-        "platform": platform.platform(),
+        **_environment(),
     }
     if args.only:
         # The other planners' runs, and the load and versions they ran under, are kept.
@@ -675,6 +948,156 @@ def main(argv=None):
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     print(markdown_table(rows))
     print(f"\nload average before {load_before}, after {load_after}; wrote {args.out}")
+
+
+def scene_info(scenario, problem, setup_seconds):
+    """What the JSON records of a scene: its problem, uncertainty and ``t_wait``."""
+    o = scenario.obstacles[0]
+    same = len({(q.h, q.k, q.theta_bound) for q in scenario.obstacles}) == 1
+    return {"n_obstacles": len(scenario.obstacles), "domain": list(scenario.domain),
+            "start": list(problem.start), "goal": list(problem.goal),
+            "horizon": problem.horizon, "t_wait": problem.t_wait,
+            "t_earliest": problem.t_earliest,
+            "h": o.h if same else None, "k": o.k if same else None,
+            "theta_bound_deg": math.degrees(o.theta_bound) if same else None,
+            "table_seconds": setup_seconds}
+
+
+def run_gallery(args):
+    """``--gallery``: :func:`scene_configs` on every scene of ``args.scenes``, seed-major."""
+    scenes = args.scenes or list(GALLERY_SCENES)
+    scale = args.budget_scale
+
+    def configs_of(scene_list):  # one seed's runs, in order: (scene, planner, budget [s])
+        return [(scene, name, budget * scale) for scene in scene_list
+                for name, budget in scene_configs(scene)]
+
+    configs = [c for c in configs_of(scenes) if args.only in (None, c[1])]
+    scenarios, info, setup_seconds = {}, {}, {}
+    for scene in scenes:
+        t0 = time.perf_counter()
+        scenario = scenario_from_spec(scene)
+        problem = SpaceTimeProblem(scenario)
+        setup_seconds[scene] = time.perf_counter() - t0  # what each worker repeats
+        # The workers trust their box table; check it once here (outside their timings).
+        check_table(scenario, problem.table)
+        scenarios[scene] = scenario
+        info[scene] = scene_info(scenario, problem, setup_seconds[scene])
+        print(f"{scene}: {info[scene]['n_obstacles']} obstacles, t_wait "
+              f"{problem.t_wait:g} s, box table {setup_seconds[scene]:.1f} s",
+              file=sys.stderr)
+    kept, previous = [], None
+    if args.only:
+        previous = json.loads(args.out.read_text())
+        if previous["settings"]["budget_scale"] != scale:
+            raise SystemExit(f"--only: {args.out} ran with --budget-scale "
+                             f"{previous['settings']['budget_scale']}, not {scale}")
+        kept = [r for r in previous["runs"]
+                if not (r["planner"] == args.only and r["scene"] in scenes)]
+    estimate = estimated_seconds(configs, args.seeds, setup_seconds)
+    print(f"{len(configs) * args.seeds} runs ({args.seeds} seeds), estimated "
+          f"{estimate / 60:.0f} min", file=sys.stderr)
+    load_before = os.getloadavg()
+    runs = []
+    t_start = time.perf_counter()
+    # Seed-major, every scene's configurations within a seed: load drift spreads over all.
+    for seed in range(args.seeds):
+        for scene, name, budget in configs:
+            run = analyse(scenarios[scene], launch(name, seed, budget, scene))
+            runs.append(run)
+            length = f"{run['length']:.4f}" if run["success"] else "failed"
+            ga = f", GA {'yes' if run['fallback'] else 'no'}" if name in OUR_PLANNERS else ""
+            print(f"{scene} {name} {budget:g} s seed {seed}: {length}{ga}, plan "
+                  f"{run['plan_time'] + run['simplify_time']:.3f} s, total "
+                  f"{run['total_time']:.2f} s", file=sys.stderr)
+        elapsed = time.perf_counter() - t_start
+        left = elapsed / (seed + 1) * (args.seeds - seed - 1)
+        print(f"seed {seed} done: {elapsed / 60:.1f} min so far, about {left / 60:.0f} min "
+              f"left", file=sys.stderr)
+    load_after = os.getloadavg()
+    runs = kept + runs
+    all_scenes = [s for s in GALLERY_SCENES if any(r["scene"] == s for r in runs)]
+    order = {c: i for i, c in enumerate(configs_of(all_scenes))}  # the full run's order
+    runs.sort(key=lambda r: (r["seed"], order[(r["scene"], r["planner"], r["budget"])]))
+    rows, paired = gallery_rows(runs, all_scenes), paired_tests(runs, all_scenes)
+    out = {
+        "description": "OMPL 2.0.1 RRTConnect, RRT* and InformedRRT* against ours on the "
+                       "gallery's scenes, boxes (benchmarks/bench_ompl.py docstring, "
+                       "--gallery)",
+        "settings": {"v_max": V_MAX, "dt_check": DT_CHECK, "dt_fine": DT_FINE,
+                     "simplify_time": SIMPLIFY_TIME, "goal_threshold": GOAL_THRESHOLD,
+                     "safe_set": "box", "budget_scale": scale, "alpha": ALPHA,
+                     "configs": {scene: [[name, budget] for _, name, budget in
+                                         configs_of([scene])] for scene in all_scenes},
+                     "seeds": sorted({r["seed"] for r in runs}),
+                     "informed_rrtstar": "PlaneLengthInformed objective, informed sampling "
+                                         "off, sample rejection on (docstring)"},
+        "scenes": dict(previous["scenes"], **info) if previous else info,
+        "summary": rows,
+        "paired": paired,
+        "runs": runs,
+        "load_before": load_before, "load_after": load_after,
+        "scipy": importlib.metadata.version("scipy"),
+        **_environment(),
+    }
+    if args.only:
+        for key in ("load_before", "load_after", "platform"):
+            out[key] = previous[key]
+        out["rerun"] = dict(previous.get("rerun", {}), **{f"{args.only} {scene}": {
+            "load_before": load_before, "load_after": load_after,
+            "ellipse_planner": out["ellipse_planner"]} for scene in scenes})
+    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    print(gallery_table(rows))
+    print()
+    print(paired_table(paired))
+    print(f"\nload average before {load_before}, after {load_after}; wrote {args.out}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--gallery", action="store_true",
+                        help="benchmark every gallery scene (GALLERY_SCENES) instead of the "
+                             "paper scene alone")
+    parser.add_argument("--scenes", nargs="+", choices=GALLERY_SCENES, metavar="SCENE",
+                        help="--gallery: only these scenes (default all: "
+                             + ", ".join(GALLERY_SCENES) + ")")
+    parser.add_argument("--budget-scale", type=float, default=1.0,
+                        help="--gallery: multiply OMPL's budgets by this (e.g. 0.05 for a "
+                             "smoke test; default 1)")
+    parser.add_argument("--seeds", type=int,
+                        help=f"number of seeds per configuration (0..N-1; default "
+                             f"{len(SEEDS)}, with --gallery {GALLERY_SEEDS})")
+    parser.add_argument("--out", type=Path, help=f"JSON file to write (default "
+                        f"{RESULTS.name}, with --gallery {RESULTS_GALLERY.name})")
+    planners = {c[0] for c in CONFIGS + GALLERY_CONFIGS + CROWD_CONFIGS}
+    parser.add_argument("--only", choices=sorted(planners),
+                        help="re-run only this planner's configurations (with --gallery on "
+                             "--scenes) and merge them into the existing --out file, keeping "
+                             "the other runs (recorded under 'rerun' in the JSON)")
+    parser.add_argument("--worker", nargs=3, metavar=("PLANNER", "SEED", "BUDGET"),
+                        help=argparse.SUPPRESS)  # internal: one run in this process
+    parser.add_argument("--scene", default="paper", help=argparse.SUPPRESS)  # the worker's
+    args = parser.parse_args(argv)
+    if args.worker:
+        name, seed, budget = args.worker
+        run = (run_ours(int(seed), name, args.scene) if name in OUR_PLANNERS
+               else run_worker(name, int(seed), float(budget), args.scene))
+        print(json.dumps(run))
+        return
+    if not args.gallery and (args.scenes or args.budget_scale != 1.0):
+        parser.error("--scenes and --budget-scale need --gallery")
+    if not args.budget_scale > 0.0:
+        parser.error(f"--budget-scale must be > 0 (got {args.budget_scale})")
+    mode_planners = {c[0] for c in (GALLERY_CONFIGS + CROWD_CONFIGS if args.gallery
+                                    else CONFIGS)}
+    if args.only not in (None, *mode_planners):
+        parser.error(f"--only {args.only}: not a planner of this mode "
+                     f"({', '.join(sorted(mode_planners))})")
+    if args.seeds is None:
+        args.seeds = GALLERY_SEEDS if args.gallery else len(SEEDS)
+    if args.out is None:
+        args.out = RESULTS_GALLERY if args.gallery else RESULTS
+    (run_gallery if args.gallery else run_paper)(args)
 
 
 if __name__ == "__main__":
