@@ -6,7 +6,7 @@ import pytest
 from ellipse_planner import Objective, certify, paper_scenario
 from ellipse_planner.broad_phase import ChunkBroadPhase
 from ellipse_planner.gallery import gallery_scenario
-from ellipse_planner.paths import SplinePath, bspline_path
+from ellipse_planner.paths import SplinePath, bspline_path, paper_path
 
 
 def _brute_pairs(items, queries):
@@ -168,4 +168,8 @@ def test_certify_results_unchanged(case):
     sc = paper_scenario() if scenario == "paper" else gallery_scenario("crowd", n_obstacles=60,
                                                                         rng=1)
     x = _PLAN_X if which == "plan" else _X[which]
-    assert tuple(certify(sc, x, safe_set=safe_set, **options)) == want
+    cert = certify(sc, x, safe_set=safe_set, **options)
+    # the proof's six fields; the speed bound and limit it also reports are checked below
+    assert tuple(cert)[:6] == want
+    assert cert.speed_bound == paper_path(sc).speed_bound(np.asarray(x)[None])[0]
+    assert cert.v_max == options.get("v_max")

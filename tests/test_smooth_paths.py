@@ -129,10 +129,18 @@ def test_lattice_seed_is_a_valid_space_time_polyline():
     assert np.sqrt(2) <= length < 1.5
     x0 = fit_to_samples(path, rows, SC.domain)
     x1 = refine(obj, x0, v_max=1.5)
-    assert path.length(x1)[0] < path.length(x0)[0]
+    # From a start inside the grown sets the refinement repairs; from a clear one it shortens.
+    if obj.collisions(x0[None])[0] == 0:
+        assert path.length(x1)[0] < path.length(x0)[0]
+    else:
+        assert obj.collisions(x1[None])[0] < obj.collisions(x0[None])[0]
     # The refined path may touch the sets grown by the margin; it must clear the true ones,
     # provably and within the speed limit.
     assert Objective(SC, path, margin=0.0).collisions(x1)[0] == 0
+    cert = certify(SC, x1, path=path, v_max=1.5)
+    if not cert.certified:  # it cut a corner between samples: the planner's margin bump
+        assert cert.reason == "collision"
+        x1 = refine(Objective(SC, path, margin=0.006), x1, v_max=1.5)
     assert certify(SC, x1, path=path, v_max=1.5).certified
 
 
@@ -251,3 +259,56 @@ def test_path_samples_end_exactly_at_the_arrival():
     x = np.r_[np.linspace(0, 1, 7)[1:-1], np.linspace(0, 1, 7)[1:-1], 4.567]
     rows = np.array(path_samples(path, x))
     assert rows[-1, 0] == 4.567 and rows.shape == (458, 3)
+
+
+def _door_scenario():
+    """A wall across the diagonal in two halves that slide apart: closed until t ~ 2.9 s."""
+    from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
+
+    r2 = np.sqrt(2.0)
+    halves = []
+    for sign, name in ((1.0, "W+"), (-1.0, "W-")):
+        # half-centre at (0.5, 0.5) +- s(t) (1, -1) / sqrt 2, s(t) = 0.5 - 0.15 cos(t / 2)
+        x = Sinusoid(0.5 + sign * 0.5 / r2, ((sign * 0.15 / r2, 0.5, -np.pi / 2),))
+        y = Sinusoid(0.5 - sign * 0.5 / r2, ((-sign * 0.15 / r2, 0.5, -np.pi / 2),))
+        halves.append(Obstacle(name, 0.45, 0.02, x, y, Sinusoid(-np.pi / 4), h=0.01, k=0.01,
+                               theta_bound=np.deg2rad(2.0)))
+    return Scenario(obstacles=tuple(halves))
+
+
+def test_a_route_that_must_wait_for_a_gap_plans_through_the_seed_stage():
+    sc = _door_scenario()
+    path = bspline_path(sc)
+    # The door is shut at first: the straight line at full speed is not certified.
+    straight = np.r_[np.linspace(0, 1, 7)[1:-1], np.linspace(0, 1, 7)[1:-1], 1.0]
+    assert not certify(sc, straight, path=path).certified
+    res = plan(sc, rng=0, path=path, v_max=1.5)
+    assert res.certified and not res.fallback and res.nit == 0
+    assert certify(sc, res.x, path=path, v_max=1.5).certified
+    # It crosses the wall's line (x + y = 1) only once the gap has opened.
+    t = np.linspace(0.0, res.t_goal, 20001)
+    p = path.positions(res.x[None], t)[0]
+    t_cross = t[np.argmax(p.sum(axis=1) >= 1.0)]
+    assert t_cross > 2.8
+    assert res.path_length < 1.5
+
+
+def test_lattice_memory_is_bounded_on_any_domain():
+    import dataclasses
+
+    from ellipse_planner.refine import LATTICE_MAX_BYTES, lattice_spacing
+
+    for domain in [(0.0, 1.0, 0.0, 1.0), (0.0, 100.0, 0.0, 100.0), (-1e4, 1e4, -1e4, 1e4)]:
+        sc = dataclasses.replace(SC, domain=domain)
+        h, dt, nbytes = lattice_spacing(sc, 1.35)
+        assert nbytes <= LATTICE_MAX_BYTES < 2**30
+        assert dt == pytest.approx(3 * h / 1.35)
+    # The paper's unit square keeps the spacing it was tuned with.
+    assert lattice_spacing(SC, 1.35)[0] == pytest.approx(0.025)
+    # An explicit spacing too fine for the domain is refused before anything is allocated.
+    big = dataclasses.replace(SC, domain=(0.0, 100.0, 0.0, 100.0))
+    obj = Objective(big, bspline_path(big), margin=0.003)
+    with pytest.raises(MemoryError, match="MiB"):
+        space_time_seed(obj, v_max=1.5, h=0.025, dt=0.05)
+    rows = space_time_seed(obj, v_max=1.5)  # the default spacing scales with the problem
+    assert rows is not None and np.array_equal(rows[-1, 1:], big.goal)

@@ -42,8 +42,9 @@ proved inside a safe set (at ``t_fail``, or just after it across steps of ``min_
 close to the boundary to decide), never where it merely could not prove the path clear.
 
 The repair step every optimiser shares (:func:`certify_best`): rank the final population
-by fitness, keep the members that are collision-free on the samples, and certify them in
-turn; the first that passes is the result.
+by fitness, the members that are collision-free on the samples first, and certify them in
+turn; the first that passes is the result.  The sampled screen only orders the candidates:
+one that a certificate proves clear is never thrown away for touching the grown sets.
 """
 
 from __future__ import annotations
@@ -87,6 +88,11 @@ class Certificate(NamedTuple):
         clearance otherwise.
     evaluations : int
         Clearance evaluations used, at most ``max_evaluations``.
+    speed_bound : float or None
+        The path's speed bound [length/s] (the family's ``speed_bound``), when it was
+        checked against a speed limit.
+    v_max : float or None
+        The speed limit [length/s] it was checked against, if any.
     """
 
     certified: bool
@@ -95,12 +101,17 @@ class Certificate(NamedTuple):
     reason: str
     clearance: float
     evaluations: int
+    speed_bound: float | None = None
+    v_max: float | None = None
 
     @property
     def message(self):
         """One line for humans: what was proved, or why and where the proof stops."""
         if self.certified:
             return f"certified collision-free (clearance >= {self.clearance:.2g})"
+        if self.reason == "speed limit":
+            return (f"speed limit: the path's speed bound {self.speed_bound:.4g} exceeds "
+                    f"v_max = {self.v_max:.4g} [length/s]")
         where = f"t = {self.t_fail:.4g} s with {self.obstacle}"
         if self.reason == "collision":
             return f"collision at {where}"
@@ -153,8 +164,9 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
     x = x[0]
     v_path = float(path.speed_bound(x[None, :])[0])
-    if v_max is not None and not v_path <= positive("v_max", v_max):
-        return Certificate(False, 0.0, None, "speed limit", -np.inf, 0)
+    v_lim = None if v_max is None else float(positive("v_max", v_max))
+    if v_lim is not None and not v_path <= v_lim:
+        return Certificate(False, 0.0, None, "speed limit", -np.inf, 0, v_path, v_lim)
     obstacles = scenario.obstacles
     names = [o.name for o in obstacles]
     v_path = float(path.speed_bound(x[None, :])[0])
@@ -168,7 +180,7 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         raise ValueError(f"scenario: the speed bound of {names[i]} must be >= 0 "
                          f"(got {speeds[i]!r})")
     if not obstacles:
-        return Certificate(True, None, None, "certified", np.inf, 0)
+        return Certificate(True, None, None, "certified", np.inf, 0, v_path, v_lim)
     # The path to t_goal, then (if the horizon is later) the wait at the goal, where the
     # robot is still.
     pieces = [(0.0, path.t_goal, v_path)]
@@ -251,9 +263,9 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         t_fail, i, reason = first
         if reason == "unresolved" and _enters(t_fail, t_inside[i], i, undecided, min_step):
             reason = "collision"
-        return Certificate(False, t_fail, names[i], reason, worst, evaluations)
+        return Certificate(False, t_fail, names[i], reason, worst, evaluations, v_path, v_lim)
     clearance = lowest_bound if np.isfinite(lowest_bound) else np.inf
-    return Certificate(True, None, None, "certified", clearance, evaluations)
+    return Certificate(True, None, None, "certified", clearance, evaluations, v_path, v_lim)
 
 
 def _enters(t_fail, t_inside, i, undecided, min_step):
@@ -279,7 +291,7 @@ def _enters(t_fail, t_inside, i, undecided, min_step):
 
 def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10, v_max=None,
                  sampled_safe_only=True):
-    """The repair step: the best sampled-safe candidate that :func:`certify` proves safe.
+    """The repair step: the best candidate that :func:`certify` proves safe.
 
     Parameters
     ----------
@@ -292,14 +304,15 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
         The optimised objective: its ``collisions`` picks the sampled-safe candidates, its
         ``path`` and ``safe_set`` are what is certified (with no margin).
     n_certify : int
-        How many sampled-safe candidates to try at most.
+        How many candidates to try at most.
     v_max : float, optional
         Speed limit passed to :func:`certify`.
     sampled_safe_only : bool
-        Try only the candidates with no sample inside the objective's (grown) sets, the cheap
-        screen for a population.  ``False`` tries every candidate in order: for a few
-        locally refined ones, which can touch the grown sets and still be proved clear of the
-        true ones (a certificate is what counts, not the screen).
+        Try the candidates with no sample inside the objective's (grown) sets first, the cheap
+        screen for a population, then the others, each group in order of fitness; ``False``
+        tries every candidate in order of fitness alone.  The screen never vetoes: a
+        candidate that touches the grown sets can still be proved clear of the true ones,
+        and a certificate is what counts.
 
     Returns
     -------
@@ -324,9 +337,12 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
     key = np.round(candidate_fun / (1e-12 * scale))  # equal within the tolerance: same key
     order = np.argsort(key, kind="stable")
     pop = candidates[order]
-    safe = pop[objective.collisions(pop) == 0] if sampled_safe_only else pop
-    _, first = np.unique(safe, axis=0, return_index=True)
-    for cand in safe[np.sort(first)][:n_certify]:
+    if sampled_safe_only:
+        # The screen orders, it never vetoes: sampled-safe candidates first, then the others
+        # (a candidate touching the grown sets can still be proved clear of the true ones).
+        pop = pop[np.argsort(objective.collisions(pop) > 0, kind="stable")]
+    _, first = np.unique(pop, axis=0, return_index=True)
+    for cand in pop[np.sort(first)][:n_certify]:
         c = certify(scenario, cand, path=objective.path, safe_set=objective.safe_set,
                     v_max=v_max)
         if c.certified:

@@ -424,7 +424,7 @@ def _plan(args):
     t0 = time.perf_counter()
     if not args.json and args.minimizer == "ga":
         options["callback"] = progress
-    res = plan(scenario, rng=args.seed, **options)
+    res = plan(scenario, rng=args.seed, progress=_say, **options)
     seconds = time.perf_counter() - t0
     if args.json:
         out = {
@@ -443,6 +443,7 @@ def _plan(args):
             "minimizer": args.minimizer,
             "nit": int(res.nit),
             "nfev": int(res.nfev),
+            "fallback": bool(res.fallback),
             "seconds": seconds,
             "success": bool(res.success),
             "message": res.message,
@@ -456,7 +457,12 @@ def _plan(args):
         print(f"fitness {res.fun:.6f} = path length {res.path_length:.6f} + collisions "
               f"{res.collisions} + norm; max obstacle function {res.max_obstacle_function:.4f} "
               f"at t = {res.t_max_obstacle_function:.2f} s")
-        print(f"{res.nit} generations, {res.nfev} evaluations, {seconds:.3f} s")
+        if res.nit or not res.seed_routes:
+            print(f"{res.nit} generations, {res.nfev} evaluations, {seconds:.3f} s")
+        else:
+            routes = [r for r in res.seed_routes if "certified" in r]
+            print(f"lattice seed stage: {len(routes)} routes refined, "
+                  f"{sum(r['certified'] for r in routes)} certified, {seconds:.3f} s")
     return 0 if res.success else 1
 
 

@@ -45,16 +45,18 @@ the true obstacles either way.
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 from scipy.optimize import OptimizeResult
 
+from . import ga
 from .certify import certify, certify_best
 from .checks import check_count, check_rng, check_scenario, nonneg_number
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import BSplinePath, resolve_path
-from .refine import fit_to_samples, refine, space_time_seed
+from .refine import fit_to_samples, lattice_spacing, refine, space_time_seed
 from .safe_sets import get_safe_set
 
 __all__ = ["DEFAULT_MARGIN", "MODES", "plan"]
@@ -63,34 +65,110 @@ DEFAULT_MARGIN = 0.004  # [length] box growth used while optimising (mode "certi
 REFINE_MARGIN = 0.003   # [length] the same for the refined smooth families (tight paths)
 MODES = ("certified", "paper")
 N_REFINE = 3  # best distinct population members refined locally (smooth families)
-LATTICE_H, LATTICE_DT = 0.025, 0.05  # lattice spacing [length] and step [s], +-20 % jitter
+LATTICE_SPEED = 0.9  # the lattice moves at most this share of v_max: the fit lands inside
+LATTICE_JITTER = 0.2  # +-20 % on the lattice's spacing and step, drawn from the rng
+#: The seed stage's lattice routes, tried in turn (``plan``'s docstring): a label, the time
+#: cost [length/s], the clearance beyond the margin [lattice spacings], whether the route
+#: must avoid the first route found (another side of an obstacle, or another timing) and the
+#: lattice's spacing and step as a share of the default.
+#: ``"fine"`` halves the spacing and the step: gaps narrower than the lattice's clearance open.
+SEED_ROUTES = (("brisk", 1e-2, 0.5, False, 1.0), ("fine", 1e-2, 0.5, False, 0.5),
+               ("patient", 1e-3, 0.5, False, 1.0), ("wide berth", 1e-2, 2.0, False, 1.0),
+               ("another route", 1e-2, 0.5, True, 1.0))
+SEED_MAX_ITER = 200  # Newton iterations per weight for a seed route (the planner certifies)
+N_SEED_CERTIFIED = 2  # the seed stage stops after this many certified routes
+MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x, 4x margin
+FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
 
 
-def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
-    """One attempt for a smooth family: lattice seed, else minimizer; refine; certify.
+def _path_cost(obj, x):
+    """The objective's cost of one path without penalties: length, or arrival time."""
+    return float(obj.path.arrival_time(x[None])[0] if obj.cost == "time"
+                 else obj.path.length(x[None])[0])
 
-    Returns ``(x or None, certificate or None, minimizer result or None)``.
+
+def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
+    """The lattice routes of :data:`SEED_ROUTES`, each fitted, refined and certified.
+
+    Returns the cheapest certified ``(x, certificate)`` or ``(None, None)``; appends one
+    dict per route to ``tried`` (what was tried and how it ended).  No new route starts
+    after ``deadline`` (a ``time.perf_counter()`` value).
     """
-    path, v_max = obj.path, obj.v_max
-    domain = scenario.domain
+    obj = objective_at(margin)
+    path = obj.path
+    v_lat = LATTICE_SPEED * (v_max if v_max is not None else 4.0 * float(
+        np.hypot(*(path.goal - path.start))) / path.t_goal)
+    h, dt, _ = lattice_spacing(scenario, v_lat)
+    jitter = 1.0 + LATTICE_JITTER * gen.uniform(-1.0, 1.0, size=2)
+    h, dt = h * jitter[0], dt * jitter[1]
+    routes, found = [], []
+    for label, time_cost, extra, other, scale in SEED_ROUTES:
+        if other and not routes:
+            continue
+        if tried and time.perf_counter() > deadline:
+            tried.append({"route": label, "found": False, "skipped": "time budget spent"})
+            break
+        try:
+            rows = space_time_seed(obj, v_max=v_lat, h=h * scale, dt=dt * scale,
+                                   clearance=margin + extra * h * scale, time_cost=time_cost,
+                                   avoid=routes[0] if other else None)
+        except MemoryError:
+            continue  # a finer lattice than the memory bound allows: not this route
+        entry = {"route": label, "found": rows is not None}
+        tried.append(entry)
+        if rows is None or any(r.shape == rows.shape and np.array_equal(r, rows)
+                               for r in routes):
+            entry["duplicate"] = rows is not None
+            continue
+        routes.append(rows)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", RuntimeWarning)
+            x = refine(obj, fit_to_samples(path, rows, scenario.domain), v_max=v_max,
+                       max_iter=SEED_MAX_ITER)
+            cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
+            m = margin
+            for _ in range(MARGIN_BUMPS):
+                if cert.certified or cert.reason == "speed limit" or m == 0:
+                    break
+                m *= 2.0  # between the samples the path cut a corner: keep further off
+                x = refine(objective_at(m), x, v_max=v_max, max_iter=SEED_MAX_ITER)
+                cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
+        entry.update(certified=bool(cert.certified), cost=_path_cost(obj, x),
+                     message=cert.message, margin=m,
+                     converged=not any("no convergence" in str(c.message) for c in caught))
+        if cert.certified:
+            found.append((_path_cost(obj, x), len(found), x, cert))
+            if len(found) == N_SEED_CERTIFIED:
+                break
+    if not found:
+        return None, None
+    _, _, x, cert = min(found, key=lambda f: f[:2])
+    return x, cert
 
-    def certify_refined(xs):  # refined points: certified even if they touch the grown sets
-        return certify_best(scenario, xs, obj(xs), obj, n_certify=n_certify, v_max=v_max,
-                            sampled_safe_only=False)
 
-    if seed == "lattice":
-        # Without a speed limit the lattice moves at most 4x the straight line's mean speed.
-        v_lat = v_max if v_max is not None else 4.0 * float(
-            np.hypot(*(path.goal - path.start))) / path.t_goal
-        jitter = 1.0 + 0.2 * gen.uniform(-1.0, 1.0, size=2)
-        rows = space_time_seed(obj, v_max=v_lat, h=LATTICE_H * jitter[0],
-                               dt=LATTICE_DT * jitter[1])
-        if rows is not None:
-            x = refine(obj, fit_to_samples(path, rows, domain), v_max=v_max)
-            chosen, cert = certify_refined(x[None])
-            if chosen is not None:
-                return chosen, cert, None
-    res = fmin(obj, path.bounds(domain), rng=gen, **options)
+def _fallback(scenario, obj, fmin, gen, options, n_certify, v_max, budget, progress):
+    """The minimizer, stopped after ``budget`` seconds, its best members refined; certified.
+
+    Returns ``(x or None, certificate or None, minimizer result)``.
+    """
+    path = obj.path
+    t0 = time.perf_counter()
+    user_callback = options.get("callback")
+    last = [t0]
+
+    def callback(res):
+        now = time.perf_counter()
+        if progress is not None and now - last[0] >= 1.0:
+            last[0] = now
+            progress(f"minimizer fallback: {now - t0:.0f} s of {budget:g} s, "
+                     f"best fitness {float(np.min(res.fun)):.5g}")
+        stop = user_callback(res) if user_callback is not None else None
+        return bool(stop) or now - t0 > budget
+
+    opts = dict(options)
+    if fmin is ga.minimize:  # the GA stops when its callback says so (a budget for DE: max_nfev)
+        opts["callback"] = callback
+    res = fmin(obj, path.bounds(scenario.domain), rng=gen, **opts)
     pop, pop_fun = result_population(res)
     order = np.argsort(pop_fun, kind="stable")
     top = []
@@ -99,7 +177,9 @@ def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
             top.append(x)
         if len(top) == N_REFINE:
             break
-    chosen, cert = certify_refined(np.array([refine(obj, x, v_max=v_max) for x in top]))
+    refined = np.array([refine(obj, x, v_max=v_max) for x in top])
+    chosen, cert = certify_best(scenario, refined, obj(refined), obj, n_certify=n_certify,
+                                v_max=v_max, sampled_safe_only=False)
     if chosen is None:
         chosen, cert = certify_best(scenario, pop, pop_fun, obj, n_certify=n_certify,
                                     v_max=v_max)
@@ -108,7 +188,7 @@ def _refined_attempt(scenario, obj, fmin, gen, options, n_certify, seed):
 
 def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=None,
          max_attempts=3, n_certify=10, safe_set="box", n_starts=1, minimizer="ga",
-         cost=None, v_max=None, seed=None, **options):
+         cost=None, v_max=None, seed="lattice", time_budget=None, progress=None, **options):
     """Plan a path through the scenario's moving uncertain ellipses (paper §4).
 
     Parameters
@@ -149,13 +229,26 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     v_max : float, optional
         Speed limit [length/s]: penalised while optimising, and a path whose speed bound
         (over the whole interval) exceeds it is never certified.
-    seed : {"lattice", None}, optional
-        For a :class:`~ellipse_planner.paths.BSplinePath` with a cost other than the paper's:
-        ``"lattice"`` (the default for those) starts from the space-time lattice path
-        (:func:`~ellipse_planner.refine.space_time_seed`, refined locally) and runs the
-        minimizer only when that does not certify; ``None`` always runs the minimizer.  The
-        best few members of the minimizer's population are refined locally too
-        (:func:`~ellipse_planner.refine.refine`).  Ignored for other families.
+    seed : {"lattice", None}
+        For a :class:`~ellipse_planner.paths.BSplinePath` with a cost other than the paper's
+        (the "smooth pipeline"): ``"lattice"`` (the default) runs the seed stage first, the
+        space-time lattice routes of :data:`SEED_ROUTES` (a brisk one, a patient one that
+        may wait, one with a wider berth, one that must differ from the first: another side
+        or another timing; :func:`~ellipse_planner.refine.space_time_seed`), each fitted,
+        refined locally (:func:`~ellipse_planner.refine.refine`) and certified, refined
+        again at a doubled margin when it cuts a corner between samples; it keeps the
+        cheapest certified one of the first :data:`N_SEED_CERTIFIED`.  Only when every route
+        fails does the minimizer run, as a fallback (``fallback`` in the result, and
+        ``progress`` is told); its best few members are refined too.  ``None`` skips the
+        seed stage and always runs the minimizer.  Ignored for other families.
+    time_budget : float, optional
+        Seconds [s] the smooth pipeline may take (default :data:`FALLBACK_BUDGET`): no new
+        lattice route starts once it is spent, the GA fallback stops at its first generation
+        past it, and no further margin-doubling run starts; the best certified path found
+        is returned, or the failure with its reason.
+    progress : callable, optional
+        ``progress(message)`` is called when the fallback starts and about once a second
+        while it runs (the command line prints these to stderr).
     **options
         Passed to the minimizer (for the GA: ``population_size``, ``elite_count``,
         ``crossover_fraction``, ``mutation``, ``max_generations``,
@@ -173,7 +266,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         start, when the minimizer records one), ``margin`` (the last one used), ``mode``,
         ``safe_set`` (its name), ``minimizer`` (its name), ``n_starts``, ``start_funs``
         (each start's ``fun``, ``inf`` if not certified; the first is what ``n_starts=1``
-        returns), ``attempts`` (runs of the chosen start), ``seconds``.
+        returns), ``attempts`` (runs of the chosen start), ``fallback`` (True when the smooth
+        pipeline's minimizer fallback ran), ``fallback_runs``, ``seed_routes`` (one dict per
+        lattice route tried: ``route``, ``found``, ``certified``, ``cost``, ``message``,
+        ``margin``), ``seconds``.
     """
     t0 = time.perf_counter()
     scenario = check_scenario(scenario)
@@ -190,6 +286,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     refined = isinstance(path, BSplinePath) and cost != "paper" and mode == "certified"
     if seed not in (None, "lattice"):
         raise ValueError(f"seed must be 'lattice' or None (got {seed!r})")
+    budget = FALLBACK_BUDGET if time_budget is None else nonneg_number("time_budget",
+                                                                       time_budget)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be callable or None (got {type(progress).__name__})")
     if margin is None:
         margin = (REFINE_MARGIN if refined else DEFAULT_MARGIN) if mode == "certified" else 0.0
     margin = nonneg_number("margin", margin)
@@ -201,31 +301,52 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     best = None  # (not certified, fun), x, certificate, last result, margin, runs
     start_funs = []
     objectives = {0.0: paper_obj}  # the safe sets depend on the margin, not on the start
+    def objective_at(m):
+        if m not in objectives:
+            objectives[m] = Objective(scenario, path, dt=dt, margin=m, safe_set=safe_set,
+                                      cost=cost, v_max=v_max)
+        return objectives[m]
+
+    fallback_runs = 0
+    tried = []
     for _ in range(n_starts):
         chosen = cert = res = None
         m = margin
         runs = 0
-        while True:
+        if refined:
+            t_start = time.perf_counter()
+            if seed == "lattice":
+                chosen, cert = _seed_stage(scenario, objective_at, m, gen, v_max, tried,
+                                           t_start + budget)
+            while chosen is None and runs < attempts:
+                left = budget - (time.perf_counter() - t_start)
+                if runs and left <= 0:
+                    break
+                runs += 1
+                fallback_runs += 1
+                if progress is not None:
+                    why = ("every lattice route failed to certify" if seed == "lattice"
+                           else "seed=None")
+                    progress(f"{why}: running the {minimizer if isinstance(minimizer, str) else 'minimizer'} "
+                             f"fallback (margin {m:g}, budget {max(left, 0):.0f} s)")
+                chosen, cert, res = _fallback(scenario, objective_at(m), fmin, gen, options,
+                                              n_certify, v_max, max(left, 0.0), progress)
+                nit += int(getattr(res, "nit", 0))
+                nfev += int(getattr(res, "nfev", 0))
+                if chosen is None:
+                    m *= 2.0
+        while not refined:
             runs += 1
-            if m not in objectives:
-                objectives[m] = Objective(scenario, path, dt=dt, margin=m, safe_set=safe_set,
-                                          cost=cost, v_max=v_max)
-            obj = objectives[m]
-            if refined:
-                chosen, cert, res = _refined_attempt(scenario, obj, fmin, gen, options,
-                                                     n_certify, "lattice" if seed is None
-                                                     or seed == "lattice" else None)
-            else:
-                res = fmin(obj, bounds, rng=gen, **options)
+            obj = objective_at(m)
+            res = fmin(obj, bounds, rng=gen, **options)
             nit += int(getattr(res, "nit", 0))
             nfev += int(getattr(res, "nfev", 0))
             if mode == "paper":
                 chosen = res.x
-                cert = certify(scenario, chosen, path=path, safe_set=safe_set)
+                cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max)
                 break
-            if not refined:
-                chosen, cert = certify_best(scenario, *result_population(res), obj,
-                                            n_certify=n_certify, v_max=v_max)
+            chosen, cert = certify_best(scenario, *result_population(res), obj,
+                                        n_certify=n_certify, v_max=v_max)
             if chosen is not None or runs == attempts:
                 break
             m *= 2.0
@@ -242,17 +363,25 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     success = bool(cert.certified)
     how = f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}"
     name = minimizer if isinstance(minimizer, str) else how.lstrip(".")
-    detail = getattr(res, "message", "") if res is not None else "space-time lattice seed, refined"
+    if res is None:
+        detail = "space-time lattice seed, refined"
+    elif refined:
+        detail = (f"{name} fallback (every lattice route failed to certify): "
+                  if seed == "lattice" else f"{name}: ") + getattr(res, "message", "")
+    else:
+        detail = f"{name}: " + getattr(res, "message", "")
     if success:
         message = (f"certified collision-free on [0, {scenario.horizon:g}] s "
-                   f"(clearance >= {cert.clearance:.2g}); {name}: {detail}")
+                   f"(clearance >= {cert.clearance:.2g}); {detail}")
     elif mode == "paper":
         message = ("paper mode: the sampled check "
                    + ("passed" if sample_ok else f"found {rep['collisions']} colliding samples")
                    + f", but the path is not certified ({cert.message})")
     else:
-        message = (f"no certified collision-free path found in {attempts} {name} runs "
-                   f"(best path: {cert.message})")
+        message = (f"no certified collision-free path found "
+                   + (f"by {len(tried)} lattice routes and " if refined and seed == "lattice"
+                      else "in ")
+                   + f"{runs} {name} runs (best path: {cert.message})")
     return OptimizeResult(
         x=np.asarray(chosen, dtype=float), **rep,
         t_goal=float(path.arrival_time(np.asarray(chosen)[None])[0]), certified=success,
@@ -260,5 +389,6 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         success=success, message=message, history=getattr(res, "history", None), margin=m,
         mode=mode, safe_set=safe_set.name, minimizer=name, cost=cost, v_max=v_max,
         n_starts=n_starts,
-        start_funs=np.array(start_funs), attempts=runs, seconds=time.perf_counter() - t0,
+        start_funs=np.array(start_funs), attempts=runs, fallback=fallback_runs > 0,
+        fallback_runs=fallback_runs, seed_routes=tried, seconds=time.perf_counter() - t0,
     )

@@ -38,16 +38,69 @@ import warnings
 
 import numpy as np
 
-from .checks import positive
+from .checks import nonneg, positive
 from .fixed_order import cholesky_solve, dot, matmul, matvec
 from .safe_sets import BoxSet
 
-__all__ = ["fit_to_samples", "refine", "space_time_seed"]
+__all__ = ["fit_to_samples", "lattice_spacing", "refine", "space_time_seed"]
 
+LAM_DOWN = 3.0
+SPEED_MARGIN = 1e-3  # relative: refine aims at v_max (1 - SPEED_MARGIN), so it lands inside
 LENGTH_SMOOTHING = 1e-7  # [length] per polyline segment: a path that waits stays smooth
 
 
-def space_time_seed(objective, *, v_max, h=0.025, dt=0.05):
+LATTICE_RADIUS = 3          # stencil radius [nodes]: a move of at most v * dt is 3 spacings
+LATTICE_H = 0.025           # [length] spacing per unit of the start-goal distance / sqrt(2)
+LATTICE_TIME_COST = 1e-3    # [length/s] cost of time on the lattice: no dawdling among ties
+LATTICE_MAX_BYTES = 256 * 2**20  # [bytes] the lattice's peak memory, checked before allocation
+_CHUNK = 1 << 21            # (obstacle, node) pairs evaluated at a time
+
+
+def lattice_spacing(scenario, v_max, *, h=None, dt=None, max_bytes=LATTICE_MAX_BYTES):
+    """The lattice's spacing ``h`` [length] and step ``dt`` [s] for a scenario (the defaults
+    of :func:`space_time_seed`) and its peak memory [bytes].
+
+    ``h`` scales with the problem: :data:`LATTICE_H` times the start-goal distance over
+    ``sqrt(2)`` (0.025 on the paper's unit square), coarsened until the lattice fits in
+    ``max_bytes``; ``dt = LATTICE_RADIUS * h / v_max`` (a move spans at most
+    :data:`LATTICE_RADIUS` spacings).  Raises ValueError when no spacing fits (a domain
+    more than about 10^4 times the start-goal distance).
+    """
+    sc = scenario
+    xmin, xmax, ymin, ymax = sc.domain
+    dist = float(np.hypot(*(np.asarray(sc.goal) - sc.start)))
+    scale = dist / np.sqrt(2.0) if dist > 0 else max(xmax - xmin, ymax - ymin)
+    h = LATTICE_H * scale if h is None else positive("h", h)
+    for _ in range(64):
+        step = LATTICE_RADIUS * h / v_max if dt is None else positive("dt", dt)
+        nbytes = _lattice_bytes(sc, h, step)
+        if nbytes <= max_bytes:
+            return h, step, nbytes
+        h *= 1.25
+    raise ValueError(f"the space-time lattice needs more than {max_bytes / 2**20:.0f} MiB "
+                     f"on domain {sc.domain} at any spacing")
+
+
+def _lattice_bytes(sc, h, dt):
+    """Peak memory [bytes] of :func:`space_time_seed` at spacing ``h`` and step ``dt``."""
+    xmin, xmax, ymin, ymax = sc.domain
+    nodes = (np.floor((xmax - xmin) / h) + 2) * (np.floor((ymax - ymin) / h) + 2)
+    layers = np.floor(sc.horizon / dt) + 2
+    pad = (np.sqrt(nodes) + 2 * LATTICE_RADIUS + 2) ** 2
+    # one back-pointer byte per node and layer; a few float and bool layers; a chunk of
+    # (obstacle, node) values (u, v and the margin function: 3 float arrays)
+    return int(layers * nodes + 8 * (pad + 4 * nodes) + 3 * 8 * min(_CHUNK, nodes
+                                                                       * max(len(sc.obstacles), 1)))
+
+
+def _axis(lo, hi, anchor, h):
+    """Lattice coordinates on [lo, hi] with spacing h through ``anchor`` (the start)."""
+    first = anchor - np.floor((anchor - lo) / h + 1e-9) * h
+    return first + h * np.arange(int(np.floor((hi - first) / h + 1e-9)) + 1)
+
+
+def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=None,
+                    time_cost=LATTICE_TIME_COST, max_bytes=LATTICE_MAX_BYTES):
     """Shortest lattice path ``(t, x, y)`` rows from the start to the goal (module docstring).
 
     Parameters
@@ -58,68 +111,131 @@ def space_time_seed(objective, *, v_max, h=0.025, dt=0.05):
         the wait is checked too).
     v_max : float
         Speed limit [length/s]; moves per step are at most ``v_max * dt`` long.
-    h, dt : float
-        Lattice spacing [length] and time step [s].
+    h, dt : float, optional
+        Lattice spacing [length] and time step [s]; default :func:`lattice_spacing`'s
+        (scaled with the start-goal distance, memory-bounded).
+    clearance : float, optional
+        How far [length] nodes keep from the safe sets; default the objective's margin plus
+        ``h / 2``.
+    avoid : ndarray (K, 3), optional
+        ``(t, x, y)`` rows of an earlier route: nodes within ``2 h`` of it at the same time
+        are blocked (except near the start and the goal), so the route found differs (another
+        side of an obstacle, or another timing).
+    time_cost : float
+        Cost [length/s] of time: among routes of nearly the same length the earliest wins.
+    max_bytes : int
+        Peak memory [bytes] allowed; checked before anything is allocated.
 
     Returns
     -------
     ndarray (K, 3) or None
         The path's vertices, one per time step until arrival; None if the lattice has none.
+
+    Raises
+    ------
+    MemoryError
+        When the lattice at ``h`` and ``dt`` would need more than ``max_bytes``.
     """
-    v_max, h, dt = positive("v_max", v_max), positive("h", h), positive("dt", dt)
+    v_max = positive("v_max", v_max)
     sc, path = objective.scenario, objective.path
+    if h is None or dt is None:
+        h, dt, _ = lattice_spacing(sc, v_max, h=h, dt=dt, max_bytes=max_bytes)
+    h, dt = positive("h", h), positive("dt", dt)
+    need = _lattice_bytes(sc, h, dt)
+    if need > max_bytes:
+        raise MemoryError(f"the space-time lattice at h = {h:g}, dt = {dt:g} s needs about "
+                          f"{need / 2**20:.0f} MiB (limit {max_bytes / 2**20:.0f} MiB)")
     xmin, xmax, ymin, ymax = sc.domain
-    xs = np.arange(xmin, xmax + 0.5 * h, h)
-    ys = np.arange(ymin, ymax + 0.5 * h, h)
-    ts = np.arange(0.0, sc.horizon + 0.5 * dt, dt)
+    xs, ys = _axis(xmin, xmax, sc.start[0], h), _axis(ymin, ymax, sc.start[1], h)
+    ts = dt * np.arange(int(np.floor(sc.horizon / dt + 1e-9)) + 1)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
-    grid = objective.safe_set.grid(sc.obstacles, ts, objective.margin + 0.5 * h)
-    free = np.ones((ts.size,) + X.shape, dtype=bool)
-    for o in range(len(sc.obstacles)):
-        ti = np.arange(ts.size)[:, None, None]
-        u, v = grid.body(X[None], Y[None], o, ti)
-        free &= grid.values(u, v, o, ti) <= 0
-    # The goal must stay free from the arrival to the horizon.
-    gi, gj = (int(round((g - lo) / h)) for g, lo in zip(sc.goal, (xmin, ymin), strict=True))
-    si, sj = (int(round((s - lo) / h)) for s, lo in zip(sc.start, (xmin, ymin), strict=True))
-    goal_free_after = np.flip(np.logical_and.accumulate(np.flip(free[:, gi, gj])))
-    r = int(np.floor(v_max * dt / h + 1e-9))
-    # Move costs on the (2r + 1)^2 stencil; moves faster than v_max are not allowed.
-    di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-    step = np.hypot(di, dj) * h
-    step[step > v_max * dt + 1e-12] = np.inf
-    stencil = step[::-1, ::-1]  # window entry (a, b) is the move from (i + a - r, j + b - r)
     nx, ny = X.shape
+    grow = objective.margin + 0.5 * h if clearance is None else nonneg("clearance", clearance)
+    grid = objective.safe_set.grid(sc.obstacles, ts, grow)
+    n_obs = len(sc.obstacles)
+    reach = np.hypot(grid.half_u, grid.half_v)  # (O, T) a circle around each grown set
+
+    def free_at(layer):
+        """Nodes outside every grown set at ``ts[layer]``: each obstacle is tested only on
+        the nodes of the square around its circle (a few hundred, not the whole lattice)."""
+        ok = np.ones(X.shape, dtype=bool)
+        cx, cy, rad = grid.xc[:, layer], grid.yc[:, layer], reach[:, layer]
+        i0 = np.clip(np.ceil((cx - rad - xs[0]) / h), 0, nx).astype(int)
+        i1 = np.clip(np.floor((cx + rad - xs[0]) / h), -1, nx - 1).astype(int)
+        j0 = np.clip(np.ceil((cy - rad - ys[0]) / h), 0, ny).astype(int)
+        j1 = np.clip(np.floor((cy + rad - ys[0]) / h), -1, ny - 1).astype(int)
+        wi, wj = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
+        hit = np.flatnonzero((wi > 0) & (wj > 0))
+        if hit.size:
+            size = int(wi[hit].max()) * int(wj[hit].max())
+            step = max(1, _CHUNK // size)
+            for lo in range(0, hit.size, step):
+                o = hit[lo:lo + step]
+                ii = i0[o, None] + np.arange(int(wi[o].max()))  # (c, Wi)
+                jj = j0[o, None] + np.arange(int(wj[o].max()))  # (c, Wj)
+                valid = (ii <= i1[o, None])[:, :, None] & (jj <= j1[o, None])[:, None, :]
+                ii = np.minimum(ii, nx - 1)[:, :, None]
+                jj = np.minimum(jj, ny - 1)[:, None, :]
+                oo = o[:, None, None]
+                u, v = grid.body(xs[ii], ys[jj], oo, layer)
+                inside = valid & (grid.values(u, v, oo, layer) > 0)
+                ok[np.broadcast_to(ii, inside.shape)[inside],
+                   np.broadcast_to(jj, inside.shape)[inside]] = False
+        if avoid is not None:
+            p = np.array([np.interp(ts[layer], avoid[:, 0], avoid[:, k]) for k in (1, 2)])
+            near = np.hypot(X - p[0], Y - p[1]) < 2.0 * h
+            ends = np.minimum(np.hypot(X - sc.start[0], Y - sc.start[1]),
+                              np.hypot(X - sc.goal[0], Y - sc.goal[1])) < 4.0 * h
+            ok &= ~(near & ~ends)
+        return ok
+
+    gi, gj = int(np.argmin(np.abs(xs - sc.goal[0]))), int(np.argmin(np.abs(ys - sc.goal[1])))
+    si, sj = int(np.argmin(np.abs(xs - sc.start[0]))), int(np.argmin(np.abs(ys - sc.start[1])))
+    # The goal itself (not its node) must stay outside the sets grown by the margin from the
+    # arrival to the horizon: one point, so every layer is cheap.
+    o_all, t_all = np.arange(n_obs)[:, None], np.arange(ts.size)[None]
+    goal_grid = objective.safe_set.grid(sc.obstacles, ts, objective.margin)
+    gu, gv = goal_grid.body(sc.goal[0], sc.goal[1], o_all, t_all)
+    goal_free = ~np.any(goal_grid.values(gu, gv, o_all, t_all) > 0, axis=0)
+    goal_free_after = np.flip(np.logical_and.accumulate(np.flip(goal_free)))
+    r = int(np.floor(v_max * dt / h + 1e-9))
+    moves = [(a, b, float(np.hypot(a, b) * h)) for a in range(-r, r + 1)
+             for b in range(-r, r + 1) if np.hypot(a, b) * h <= v_max * dt + 1e-12]
     to_goal = np.hypot(X - sc.goal[0], Y - sc.goal[1])
     cost = np.full((nx + 2 * r, ny + 2 * r), np.inf)  # padded by r on every side
     cost[r + si, r + sj] = 0.0
-    back = np.zeros((ts.size,) + X.shape, dtype=np.int32)
+    back = []  # per layer, the index of the move that reached each node (int8)
     best, best_layer = np.inf, None
-    last = min(ts.size - 1, int(round(path.t_goal / dt)))
+    last = min(ts.size - 1, int(np.floor(path.t_goal / dt + 1e-9)))
+    wait = time_cost * dt
     for layer in range(1, last + 1):
-        win = np.lib.stride_tricks.sliding_window_view(cost, stencil.shape)  # (nx, ny, w, w)
-        cand = (win + stencil).reshape(nx, ny, -1)
-        arg = cand.argmin(axis=2)
-        new = np.take_along_axis(cand, arg[..., None], axis=2)[..., 0]
-        new[~free[layer]] = np.inf
+        new = np.full((nx, ny), np.inf)
+        arg = np.zeros((nx, ny), dtype=np.int8)
+        for m, (a, b, step) in enumerate(moves):  # from (i - a, j - b): fixed order, strict <
+            cand = cost[r - a:r - a + nx, r - b:r - b + ny] + (step + wait)
+            better = cand < new
+            new[better] = cand[better]
+            arg[better] = m
+        new[~free_at(layer)] = np.inf
         cost[r:r + nx, r:r + ny] = new
-        back[layer] = arg
+        back.append(arg)
         # A fixed-arrival family must be at the goal at t_goal (waiting there before is free).
         arrives = getattr(path, "free_arrival", True) or layer == last
         if arrives and goal_free_after[layer] and new[gi, gj] < best - 1e-12:
             best, best_layer = new[gi, gj], layer
-        # Waiting is free, so costs only fall with time, but never below the straight line
-        # to the goal: once no node can beat the best arrival, later layers cannot either.
+        # Costs of later arrivals are at least a node's cost plus its straight line to the
+        # goal: once no node can beat the best arrival, later layers cannot either.
         if best_layer is not None and np.min(new + to_goal) >= best - 1e-12:
+            break
+        if not np.isfinite(new).any():
             break
     if best_layer is None:
         return None
     rows = [(ts[best_layer], xs[gi], ys[gj])]
     i, j, layer = gi, gj, best_layer
-    width = 2 * r + 1
     while layer > 0:
-        a, b = divmod(int(back[layer, i, j]), width)  # the move came from (i + a - r, ...)
-        i, j, layer = i + a - r, j + b - r, layer - 1
+        a, b, _ = moves[int(back[layer - 1][i, j])]
+        i, j, layer = i - a, j - b, layer - 1
         rows.append((ts[layer], xs[i], ys[j]))
     out = np.array(rows[::-1])
     out[0, 1:] = sc.start
@@ -203,9 +319,11 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     t, dt = obj.t, obj.dt
     grid, safe_set = obj.grid, obj.safe_set
     n_obs = len(obj.scenario.obstacles)
-    every = np.arange(t.size)
     boxed = isinstance(safe_set, BoxSet)  # the hull and the exact set are boxes' subclasses
+    reach = np.hypot(grid.half_u + delta, grid.half_v + delta)  # (O, T) around each box
     c2 = path.derivative_factors() ** 2 if v_max is not None else None
+    # The penalty leaves a speed a little above its target: aim just under v_max.
+    v_ref = v_max * (1.0 - SPEED_MARGIN) if v_max is not None else None
     # d diff_i / d P_j for the inner points (x or y alike): diff_i = P_{i+1} - P_i
     incidence = np.eye(path.n_control - 1, path.n_control, 1)[:, 1:-1] \
         - np.eye(path.n_control - 1, path.n_control)[:, 1:-1]
@@ -229,19 +347,35 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 hess[:2 * m, :2 * m] += out[2][1:-1, :, 1:-1, :].transpose(1, 0, 3, 2).reshape(
                     2 * m, 2 * m)
         if n_obs:
-            s = np.minimum(t / T, 1.0)
+            # Only the samples before the arrival move; the later ones sit at the goal, where
+            # the penalty is zero whenever the goal is clear by delta (any feasible path needs
+            # that), so leaving them out changes neither the value nor the gradient.
+            n_move = int(np.searchsorted(t, T, side="left"))
+            s = t[:n_move] / T
             basis = path.basis_at(s)  # (n, N)
             pos = matmul(basis, pts)
-            u, v = grid.body(pos[None, :, 0], pos[None, :, 1], slice(None), every)  # (O, n)
-            # Only (obstacle, sample) pairs inside the grown box can have a penalty when the
-            # set lies in the box (the box, the hull and the exact set do); the others are 0.
             if boxed:
-                near = ((np.abs(u) < grid.half_u[:, :t.size] + delta)
-                        & (np.abs(v) < grid.half_v[:, :t.size] + delta))
+                # Only (obstacle, sample) pairs inside the grown box can have a penalty when
+                # the set lies in the box (the box, the hull and the exact set do).  Broad
+                # phase: pairs within the box's circle along x, then along y, then the box in
+                # the body frame; each filter keeps the row-major (obstacle, sample) order.
+                dx = pos[None, :, 0] - grid.xc[:, :n_move]
+                oi, tj = np.nonzero(np.abs(dx) < reach[:, :n_move])
+                dxs = dx[oi, tj]
+                dys = pos[tj, 1] - grid.yc[oi, tj]
+                keep = np.abs(dys) < reach[oi, tj]
+                oi, tj, dxs, dys = oi[keep], tj[keep], dxs[keep], dys[keep]
+                c, sn = grid.cos[oi, tj], grid.sin[oi, tj]
+                u, v = dxs * c + dys * sn, dys * c - dxs * sn
+                keep = ((np.abs(u) < grid.half_u[oi, tj] + delta)
+                        & (np.abs(v) < grid.half_v[oi, tj] + delta))
+                oi, tj, u, v = oi[keep], tj[keep], u[keep], v[keep]
             else:
-                near = np.ones(u.shape, dtype=bool)
-            oi, tj = np.nonzero(near)  # row-major: a fixed order
-            pen, du, dv = safe_set.penalty(grid, u[near], v[near], oi, tj, delta)
+                every = np.arange(n_move)
+                uu, vv = grid.body(pos[None, :, 0], pos[None, :, 1], slice(None), every)
+                oi, tj = np.nonzero(np.ones(uu.shape, dtype=bool))  # row-major: fixed order
+                u, v = uu[oi, tj], vv[oi, tj]
+            pen, du, dv = safe_set.penalty(grid, u, v, oi, tj, delta)
             c, sn = grid.cos[oi, tj], grid.sin[oi, tj]
             gw = np.stack([du * c - dv * sn, du * sn + dv * c], axis=-1)  # world (pairs, 2)
             value += w * dt * float(np.add.reduce(pen))
@@ -250,9 +384,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             bj = basis[tj, 1:-1]
             jac[:, 0, :m], jac[:, 1, m:2 * m] = bj, bj
             if path.free_arrival:
-                moving = t[tj] < T
                 vel = matmul(path.basis_derivative_at(s[tj]), pts)  # dp/ds (pairs, 2)
-                jac[:, :, -1] = np.where(moving, -t[tj] / (T * T), 0.0)[:, None] * vel
+                jac[:, :, -1] = (-t[tj] / (T * T))[:, None] * vel
             rows = gw[:, :, None] * jac  # (pairs, 2, nvar): dP/dx = sum over the 2 axes
             dpen = rows[:, 0] + rows[:, 1]
             grad += (w * dt) * np.add.reduce(np.ascontiguousarray(dpen.T), axis=-1)
@@ -263,7 +396,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         if v_max is not None:
             diff = np.diff(pts, axis=0)  # (n - 1, 2)
             q2 = c2 * (diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]) / (T * T)
-            over = np.maximum(q2 - v_max * v_max, 0.0)
+            over = np.maximum(q2 - v_ref * v_ref, 0.0)
             value += w * dot(over, over)
             # d q2 / d x: through the differences (incidence), and -2 q2 / T for T
             dq = np.zeros((q2.size, nvar))
@@ -277,6 +410,15 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 hess += matmul(np.ascontiguousarray(r.T), r)
         return value, grad, hess
 
+    if path.free_arrival and n_obs:
+        # The samples after the arrival are not penalised: arrive only once the goal stays
+        # clear (by delta) until the end of the grid.
+        o = np.arange(n_obs)[:, None]
+        gu, gv = grid.body(path.goal[0], path.goal[1], o, np.arange(t.size)[None])
+        blocked = np.any(grid.values(gu, gv + 0.0, o, np.arange(t.size)[None]) > -delta, axis=0)
+        if blocked.any():
+            last = int(np.flatnonzero(blocked)[-1])
+            lo[-1] = max(lo[-1], t[min(last + 1, t.size - 1)])
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     for i, w in enumerate(weights):
         # the weights before the last only bring the start near the last one's minimum
@@ -321,7 +463,7 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter):
                 return x  # the step is below rounding: converged as far as doubles allow
             fn = fun(xn, False)[0]
             if fn < f:
-                lam = max(lam / 3.0, 1e-12)
+                lam = max(lam / LAM_DOWN, 1e-12)
                 break
             lam *= 10.0
         x = xn

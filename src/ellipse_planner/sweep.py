@@ -74,7 +74,8 @@ INPUT_COLUMNS = ("scenario", "h", "k", "theta_bound_deg", "safe_set", "mode", "p
 #: The results of every row: the scalar fields of ``plan --json``, and a few more.
 RESULT_COLUMNS = ("fun", "path_length", "t_goal", "speed_bound", "objective", "v_max",
                   "collisions", "max_obstacle_function", "certified", "sample_collision_free",
-                  "nit", "nfev", "margin", "attempts", "seconds", "success", "message", "x")
+                  "nit", "nfev", "fallback", "margin", "attempts", "seconds", "success",
+                  "message", "x")
 
 
 @dataclass(frozen=True)
@@ -160,7 +161,8 @@ def plan_fields(res):
         "max_obstacle_function": float(res.max_obstacle_function),
         "certified": bool(res.certified),
         "sample_collision_free": bool(res.sample_collision_free),
-        "nit": int(res.nit), "nfev": int(res.nfev), "margin": float(res.margin),
+        "nit": int(res.nit), "nfev": int(res.nfev), "fallback": bool(res.fallback),
+        "margin": float(res.margin),
         "attempts": int(res.attempts), "seconds": float(res.seconds),
         "success": bool(res.success), "message": " ".join(str(res.message).splitlines()),
         "x": [float(v) for v in res.x],
