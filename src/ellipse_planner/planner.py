@@ -69,14 +69,18 @@ LATTICE_SPEED = 0.9  # the lattice moves at most this share of v_max: the fit la
 LATTICE_JITTER = 0.2  # +-20 % on the lattice's spacing and step, drawn from the rng
 #: The seed stage's lattice routes, tried in turn (``plan``'s docstring): a label, the time
 #: cost [length/s], the clearance beyond the margin [lattice spacings], whether the route
-#: must avoid the first route found (another side of an obstacle, or another timing) and the
-#: lattice's spacing and step as a share of the default.
+#: must avoid the first route found (another side of an obstacle, or another timing), the
+#: lattice's spacing and step as a share of the default, and its top speed as a share of
+#: v_max (below 1 the fit lands inside the speed limit).  The first is the shortest lattice
+#: route at full speed, which is what the paper's scene is tuned on.
 #: ``"fine"`` halves the spacing and the step: gaps narrower than the lattice's clearance open.
-SEED_ROUTES = (("brisk", 1e-2, 0.5, False, 1.0), ("fine", 1e-2, 0.5, False, 0.5),
-               ("patient", 1e-3, 0.5, False, 1.0), ("wide berth", 1e-2, 2.0, False, 1.0),
-               ("another route", 1e-2, 0.5, True, 1.0))
+SEED_ROUTES = (("shortest", 0.0, 0.5, False, 1.0, 1.0),
+               ("brisk", 1e-2, 0.5, False, 1.0, LATTICE_SPEED),
+               ("fine", 1e-2, 0.5, False, 0.5, LATTICE_SPEED),
+               ("wide berth", 1e-2, 2.0, False, 1.0, LATTICE_SPEED),
+               ("another route", 1e-2, 0.5, True, 1.0, LATTICE_SPEED))
 SEED_MAX_ITER = 200  # Newton iterations per weight for a seed route (the planner certifies)
-N_SEED_CERTIFIED = 2  # the seed stage stops after this many certified routes
+N_SEED_CERTIFIED = 1  # the seed stage stops after this many certified routes (the cheapest wins)
 MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x, 4x margin
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
 
@@ -96,13 +100,14 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
     """
     obj = objective_at(margin)
     path = obj.path
-    v_lat = LATTICE_SPEED * (v_max if v_max is not None else 4.0 * float(
-        np.hypot(*(path.goal - path.start))) / path.t_goal)
-    h, dt, _ = lattice_spacing(scenario, v_lat)
+    v_top = v_max if v_max is not None else 4.0 * float(
+        np.hypot(*(path.goal - path.start))) / path.t_goal
+    h, dt, _ = lattice_spacing(scenario, v_top)
     jitter = 1.0 + LATTICE_JITTER * gen.uniform(-1.0, 1.0, size=2)
     h, dt = h * jitter[0], dt * jitter[1]
     routes, found = [], []
-    for label, time_cost, extra, other, scale in SEED_ROUTES:
+    for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
+        v_lat = speed * v_top
         if other and not routes:
             continue
         if tried and time.perf_counter() > deadline:

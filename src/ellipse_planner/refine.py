@@ -211,8 +211,8 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     for layer in range(1, last + 1):
         new = np.full((nx, ny), np.inf)
         arg = np.zeros((nx, ny), dtype=np.int8)
-        for m, (a, b, step) in enumerate(moves):  # from (i - a, j - b): fixed order, strict <
-            cand = cost[r - a:r - a + nx, r - b:r - b + ny] + (step + wait)
+        for m, (a, b, step) in enumerate(moves):  # from (i + a, j + b): fixed order, strict <
+            cand = cost[r + a:r + a + nx, r + b:r + b + ny] + (step + wait)
             better = cand < new
             new[better] = cand[better]
             arg[better] = m
@@ -235,7 +235,7 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     i, j, layer = gi, gj, best_layer
     while layer > 0:
         a, b, _ = moves[int(back[layer - 1][i, j])]
-        i, j, layer = i - a, j - b, layer - 1
+        i, j, layer = i + a, j + b, layer - 1
         rows.append((ts[layer], xs[i], ys[j]))
     out = np.array(rows[::-1])
     out[0, 1:] = sc.start
