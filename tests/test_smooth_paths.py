@@ -312,3 +312,34 @@ def test_lattice_memory_is_bounded_on_any_domain():
         space_time_seed(obj, v_max=1.5, h=0.025, dt=0.05)
     rows = space_time_seed(obj, v_max=1.5)  # the default spacing scales with the problem
     assert rows is not None and np.array_equal(rows[-1, 1:], big.goal)
+
+
+def _metric_crowd(sx=15.0, sy=13.0, tau=15.0):
+    """The gallery's crowd of 50 in metres: a 15 m x 13 m floor, times stretched 15x."""
+    import dataclasses
+
+    from ellipse_planner.gallery import gallery_scenario
+    from ellipse_planner.scenario import Sinusoid
+
+    def stretch(s, f):
+        return Sinusoid(s.c0 * f, tuple((amp * f, w / tau, p) for amp, w, p in s.terms))
+
+    sc = gallery_scenario("crowd", n_obstacles=50)
+    obs = tuple(dataclasses.replace(o, a=o.a * sy, b=o.b * sy, x=stretch(o.x, sx),
+                                    y=stretch(o.y, sy), theta=stretch(o.theta, 1.0),
+                                    h=o.h * sy, k=o.k * sy) for o in sc.obstacles)
+    return dataclasses.replace(sc, obstacles=obs, domain=(0.0, sx, 0.0, sy), goal=(sx, sy),
+                               horizon=sc.horizon * tau)
+
+
+def test_a_crowd_in_metres_plans_through_the_seed_stage():
+    from ellipse_planner.refine import lattice_spacing
+
+    sc = _metric_crowd()
+    h, dt, nbytes = lattice_spacing(sc, 1.2)
+    assert h == pytest.approx(0.025 * np.hypot(15, 13) / np.sqrt(2))  # scales with the floor
+    assert nbytes < 2**28
+    res = plan(sc, rng=2, path=bspline_path(sc), v_max=1.2)
+    assert res.certified and not res.fallback
+    assert res.speed_bound <= 1.2
+    assert np.hypot(15, 13) <= res.path_length < 1.02 * np.hypot(15, 13)
