@@ -285,11 +285,12 @@ def test_a_route_that_must_wait_for_a_gap_plans_through_the_seed_stage():
     res = plan(sc, rng=0, path=path, v_max=1.5)
     assert res.certified and not res.fallback and res.nit == 0
     assert certify(sc, res.x, path=path, v_max=1.5).certified
-    # It crosses the wall's line (x + y = 1) only once the gap has opened.
+    # It crosses the wall's line (x + y = 1) only once the gap has opened: the halves' boxes
+    # (half-length 0.45 + h) overlap while s(t) < 0.46, that is until t = 2.6 s.
     t = np.linspace(0.0, res.t_goal, 20001)
     p = path.positions(res.x[None], t)[0]
     t_cross = t[np.argmax(p.sum(axis=1) >= 1.0)]
-    assert t_cross > 2.8
+    assert t_cross > 2.6
     assert res.path_length < 1.5
 
 

@@ -45,6 +45,7 @@ from .safe_sets import BoxSet
 __all__ = ["fit_to_samples", "lattice_spacing", "refine", "space_time_seed"]
 
 LAM_DOWN = 3.0
+WARM_GTOL = 1e-3  # gradient tolerance of the weights before the last
 SPEED_MARGIN = 1e-3  # relative: refine aims at v_max (1 - SPEED_MARGIN), so it lands inside
 LENGTH_SMOOTHING = 1e-7  # [length] per polyline segment: a path that waits stays smooth
 
@@ -422,7 +423,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     for i, w in enumerate(weights):
         # the weights before the last only bring the start near the last one's minimum
-        tol = gtol if i == len(weights) - 1 else max(gtol, 1e-3)
+        tol = gtol if i == len(weights) - 1 else max(gtol, WARM_GTOL)
         x = _newton(lambda z, h, w=w: evaluate(z, w, h), x, lo, hi, gtol=tol,
                     max_iter=max_iter)
     return x
