@@ -54,6 +54,121 @@ def test_speed_bound_holds_everywhere_and_length_is_accurate(order, n, free):
         assert path.length(x)[0] == pytest.approx(polyline, rel=1e-6)
 
 
+def _free_x(path, pts, T=5.0):
+    """The free parameters of ``path`` whose control polygon is ``pts`` (start and goal ends)."""
+    inner = pts[1:-1]
+    return np.r_[inner[:, 0], inner[:, 1], [T] if path.free_arrival else []]
+
+
+def _smooth_polygon(rng, n):
+    """Control points along a gentle curve from (0, 0) to (1, 1), a little jitter on each."""
+    u = np.linspace(0.0, 1.0, n)
+    pts = np.stack([u, u + 0.3 * np.sin(np.pi * u)], axis=-1)
+    pts[1:-1] += 0.2 / (n - 1) * rng.normal(size=(n - 2, 2))
+    return pts
+
+
+def _quad_length(path, pts, splits=()):
+    """The length by scipy's quad of the exact speed, span by span (and at ``splits``)."""
+    from scipy.integrate import quad
+
+    velocity = BSpline(path.knots, pts, path.degree).derivative()
+    edges = np.unique(np.r_[path.knots, list(splits)])
+    return sum(quad(lambda s: np.hypot(*velocity(s)), a, b, epsabs=0.0, epsrel=1e-13,
+                    limit=200)[0] for a, b in zip(edges[:-1], edges[1:], strict=True))
+
+
+@pytest.mark.parametrize(("order", "n"), [(2, 10), (3, 6), (4, 7), (4, 12), (5, 9), (7, 10),
+                                          (10, 13), (12, 12), (16, 17), (20, 20)])
+def test_length_matches_quad_of_the_exact_speed(order, n):
+    # Gauss-Legendre per knot span against adaptive quadrature of scipy's spline: smooth paths
+    # to rounding (measured: 3e-16), at every order up to 20 and also with a single span.
+    path = BSplinePath(order, n, free_arrival=True, t_goal=10.0)
+    rng = np.random.default_rng(order * 100 + n)
+    for _ in range(3):
+        pts = _smooth_polygon(rng, n)
+        x = _free_x(path, pts)
+        np.testing.assert_array_equal(path.control_polygon(x)[0], pts)
+        assert path.length(x)[0] == pytest.approx(_quad_length(path, pts), rel=1e-9)
+
+
+def test_linear_paths_have_the_exact_polyline_length():
+    # Order 2: the speed is constant on each knot span, so one node per span is exact, also
+    # when the knots (1/9, 2/9, ...) do not fall on any sample grid.
+    path = BSplinePath(2, 10, free_arrival=True, t_goal=10.0)
+    pts = _smooth_polygon(np.random.default_rng(0), 10)
+    polyline = np.hypot(*np.diff(pts, axis=0).T).sum()
+    assert path.length(_free_x(path, pts))[0] == pytest.approx(polyline, rel=1e-14)
+
+
+@pytest.mark.parametrize(("order", "n"), [(2, 5), (3, 6), (4, 7), (6, 10), (12, 14)])
+def test_length_and_gradient_total_is_the_length(order, n):
+    path = BSplinePath(order, n, free_arrival=True, t_goal=10.0)
+    rng = np.random.default_rng(n)
+    x = np.r_[rng.random(2 * (n - 2)), 5.0]
+    pts = path.control_polygon(x)[0]
+    total, grad = path.length_and_gradient(pts, smoothing=0.0)
+    assert grad.shape == (n, 2)
+    assert total == pytest.approx(path.length(x)[0], rel=1e-13)
+    total, grad, hess = path.length_and_gradient(pts, hessian=True)
+    assert total == pytest.approx(path.length(x)[0], rel=1e-13) and hess.shape == (n, 2, n, 2)
+    # smoothing eps [length / unit s] lowers the length by less than eps
+    eps = 1e-4
+    smoothed = path.length_and_gradient(pts, smoothing=eps)[0]
+    assert total - eps < smoothed <= total
+
+
+@pytest.mark.parametrize(("order", "n", "eps"), [(4, 7, 0.0), (4, 7, 1e-3), (6, 10, 1e-3)])
+def test_length_gradient_and_hessian_match_finite_differences(order, n, eps):
+    path = BSplinePath(order, n, free_arrival=True, t_goal=10.0)
+    pts = _smooth_polygon(np.random.default_rng(order), n)
+    if eps:  # the path stands still for a moment (a kink in the length): smoothing's case
+        pts[3:6] = pts[3]
+    total, grad, hess = path.length_and_gradient(pts, hessian=True, smoothing=eps)
+    h = 1e-6
+    for i, a in [(1, 0), (3, 1), (4, 0), (n - 2, 1)]:
+        step = np.zeros_like(pts)
+        step[i, a] = h
+        up = path.length_and_gradient(pts + step, smoothing=eps)
+        down = path.length_and_gradient(pts - step, smoothing=eps)
+        assert grad[i, a] == pytest.approx((up[0] - down[0]) / (2 * h), abs=1e-7)
+        np.testing.assert_allclose(hess[i, a], (up[1] - down[1]) / (2 * h), rtol=1e-5, atol=1e-4)
+    flat = hess.reshape(2 * n, 2 * n)
+    np.testing.assert_array_equal(flat, flat.T)
+
+
+def test_length_where_the_path_stands_still():
+    # Where p' = 0 the speed has a kink and Gauss-Legendre converges only as the square of
+    # the node spacing.  Three equal consecutive control points stop a cubic at a knot, a
+    # span's end, where the speed on either side is a polynomial: exact to rounding.  A cusp
+    # inside a span (p'(s0) = 0, made by moving one control point) is the worst case: 1e-8 to
+    # 3e-7 here, up to a few 1e-6 measured over random cusps (as with the 2049-point
+    # polyline this replaced).
+    path = BSplinePath(4, 7, free_arrival=True, t_goal=10.0)
+    pts = _smooth_polygon(np.random.default_rng(1), 7)
+    pts[2:5] = pts[2]
+    total = path.length_and_gradient(pts)[0]
+    assert total == pytest.approx(_quad_length(path, pts), rel=1e-12)
+    for s0 in (0.3, 0.61, 0.87):
+        pts = _smooth_polygon(np.random.default_rng(2), 7)
+        db = path.basis_derivative_at([s0])[0]
+        k = int(np.argmax(np.abs(db[1:-1]))) + 1
+        pts[k] -= (db @ pts) / db[k]  # now p'(s0) = 0
+        assert np.hypot(*(db @ pts)) < 1e-12
+        total = path.length_and_gradient(pts)[0]
+        assert total == pytest.approx(_quad_length(path, pts, [s0]), rel=1e-6)
+
+
+def test_gauss_legendre_table_is_numpys_rule():
+    from ellipse_planner import paths
+
+    x, w = np.polynomial.legendre.leggauss(16)
+    table = np.array(paths._GAUSS_LEGENDRE_16)
+    np.testing.assert_allclose(table[:, 0], x[8:], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(table[:, 1], w[8:], rtol=0, atol=1e-15)
+    assert 2 * table[:, 1].sum() == pytest.approx(2.0, rel=1e-15)
+
+
 def test_bad_family_options_name_the_option():
     with pytest.raises(ValueError, match="order must be an integer >= 2"):
         BSplinePath(1, 5)
@@ -159,6 +274,13 @@ def test_fixed_order_linear_algebra_matches_numpy():
     for m, k, n in [(5, 3, 2), (40, 7, 2), (7, 300, 2), (3, 0, 4), (11, 40, 11)]:
         a, b = rng.normal(size=(m, k)), rng.normal(size=(k, n))
         np.testing.assert_allclose(matmul(a, b), a @ b, rtol=1e-12, atol=1e-12)
+    for shape_a, shape_b in [((4, 30, 4), (4, 4, 2)), ((3, 10, 500), (3, 500, 3)),
+                             ((5, 6, 7), (7, 2))]:  # stacks, one matrix per leading index
+        a, b = rng.normal(size=shape_a), rng.normal(size=shape_b)
+        out = matmul(a, b)
+        np.testing.assert_allclose(out, a @ b, rtol=1e-12, atol=1e-12)
+        for j in range(a.shape[0]):  # each matrix of a stack: the bits of a 2-d call
+            assert out[j].tobytes() == matmul(a[j], b[j] if b.ndim == 3 else b).tobytes()
     a, v = rng.normal(size=(6, 9)), rng.normal(size=9)
     np.testing.assert_allclose(matvec(a, v), a @ v, rtol=1e-12, atol=1e-12)
     assert dot(v, v) == pytest.approx(v @ v, rel=1e-14)

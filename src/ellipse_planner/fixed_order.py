@@ -31,28 +31,33 @@ def matvec(a, v):
 
 
 def matmul(a, b):
-    """``a @ b`` for ``a`` ``(m, k)`` and ``b`` ``(k, n)``: ``(m, n)``.
+    """``a @ b`` for ``a`` ``(..., m, k)`` and ``b`` ``(..., k, n)``: ``(..., m, n)``.
 
-    When ``k n`` is small (a basis times a few control points) each output column is built
-    by adding ``a``'s columns times ``b``'s entries one after the other; otherwise every entry
-    is summed over the contiguous last axis of ``a[:, None, :] * b.T[None]`` (``m k n``
-    doubles of memory).  Either order is fixed.
+    Leading axes are a stack of matrices, broadcast as numpy's ``matmul`` does (the length's
+    quadrature multiplies one small matrix per knot span at once).  When ``k n`` is small (a
+    basis times a few control points) each output column is built by adding ``a``'s columns
+    times ``b``'s entries one after the other; otherwise every entry is summed over the
+    contiguous last axis of ``a[..., :, None, :] * b.T[..., None, :, :]`` (``m k n`` doubles
+    of memory per matrix).  Either order is fixed, and a stack gives each of its matrices the
+    same bits as a 2-d call on it would.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    m, k = a.shape
-    n = b.shape[1]
+    m, k = a.shape[-2:]
+    n = b.shape[-1]
+    stack = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
     if k == 0:
-        return np.zeros((m, n))
+        return np.zeros(stack + (m, n))
     if k * n <= 64:
-        cols = np.ascontiguousarray(a.T)  # (k, m)
-        out = np.empty((n, m))
+        cols = np.ascontiguousarray(np.moveaxis(a, -1, 0))  # (k, ..., m)
+        out = np.empty((n,) + stack + (m,))
         for j in range(n):
-            acc = cols[0] * b[0, j]
+            acc = cols[0] * b[..., 0, j, None]
             for i in range(1, k):
-                acc += cols[i] * b[i, j]
+                acc += cols[i] * b[..., i, j, None]
             out[j] = acc
-        return np.ascontiguousarray(out.T)
-    prod = np.multiply(a[:, None, :], np.ascontiguousarray(b.T)[None, :, :])
+        return np.ascontiguousarray(np.moveaxis(out, 0, -1))
+    prod = np.multiply(a[..., :, None, :],
+                       np.ascontiguousarray(np.swapaxes(b, -1, -2))[..., None, :, :])
     return np.add.reduce(prod, axis=-1)
 
 

@@ -339,6 +339,70 @@ def _span_polynomials(knots, order):
     return out
 
 
+#: The 16-point Gauss-Legendre rule on ``[-1, 1]``: its positive nodes and their weights (the
+#: negative nodes mirror them), the doubles nearest the roots of ``P_16`` and their weights
+#: computed to 50 digits.  Written out, not taken from ``numpy.polynomial.legendre.leggauss``,
+#: whose eigenvalue solver runs in LAPACK: the nodes' last bits, and so the refinement's,
+#: could follow the BLAS kernel.
+_GAUSS_LEGENDRE_16 = (
+    (0.09501250983763744, 0.1894506104550685),
+    (0.2816035507792589, 0.18260341504492358),
+    (0.45801677765722737, 0.16915651939500254),
+    (0.6178762444026438, 0.14959598881657674),
+    (0.755404408355003, 0.12462897125553388),
+    (0.8656312023878318, 0.09515851168249279),
+    (0.9445750230732326, 0.062253523938647894),
+    (0.9894009349916499, 0.027152459411754096),
+)
+#: Sub-intervals of ``[0, 1]`` in the length's quadrature, at least: each knot span is split
+#: into ``ceil(128 / spans)`` equal ones, so 16 x 128 = 2048 nodes (or a few more), the
+#: resolution of the 2049-point polyline this quadrature replaced.  A point where the path
+#: stands still needs it (:func:`_length_quadrature`).
+_LENGTH_SUBINTERVALS = 128
+
+
+def _length_quadrature(knots, order):
+    """The nodes of a clamped spline's length quadrature, by knot span (:meth:`BSplinePath.length`).
+
+    The length is ``int_0^1 |p'(s)| ds`` and on each knot span ``p'`` is a polynomial of
+    degree ``order - 2``, so the speed is smooth there except where ``p' = 0``.  Each span is
+    split into ``ceil(128 / spans)`` equal sub-intervals with the 16-point Gauss-Legendre rule
+    on each; for ``order == 2`` the speed is constant on each span and one node per span (its
+    midpoint) is exact.  The basis derivatives at the nodes are scipy's ``BSpline``
+    (de Boor's recursion, element-wise, no BLAS), which stays accurate at high orders where
+    the power-basis polynomials of :func:`_span_polynomials` lose digits (at order 20, a
+    relative 1e-10 of the length against 1e-16).
+
+    Returns
+    -------
+    first : ndarray of int (J, order)
+        Per span, the indices of the ``order`` basis functions non-zero there.
+    local : ndarray (J, S, order)
+        Their derivatives ``dB/ds`` at the span's ``S`` nodes [1 / unit s].
+    weights : ndarray (J, S)
+        The nodes' weights [unit s]; they sum to 1.
+    """
+    breaks = np.unique(knots)
+    spans, n = breaks.size - 1, knots.size - order
+    if order == 2:
+        u, w, per_span = np.array([0.5]), np.array([1.0]), 1
+    else:
+        x, wx = np.array(_GAUSS_LEGENDRE_16).T
+        u = np.r_[0.5 - 0.5 * x[::-1], 0.5 + 0.5 * x]  # on [0, 1]
+        w = 0.5 * np.r_[wx[::-1], wx]
+        per_span = -(-_LENGTH_SUBINTERVALS // spans)
+    width = np.diff(breaks)[:, None, None] / per_span  # (J, 1, 1) [unit s]
+    left = breaks[:-1, None, None] + width * np.arange(per_span)[None, :, None]  # (J, K, 1)
+    s = (left + width * u).reshape(spans, -1)  # (J, S)
+    weights = np.broadcast_to(width * w, (spans, per_span, w.size)).reshape(spans, -1)
+    dense = BSpline(knots, np.eye(n), order - 1).derivative()(s.ravel()).reshape(spans, -1, n)
+    # knots[i] <= s < knots[i + 1] on span j: B_{i - order + 1} .. B_i are the non-zero ones
+    last = np.searchsorted(knots, breaks[:-1], side="right") - 1
+    first = last[:, None] - (order - 1) + np.arange(order)
+    local = np.ascontiguousarray(np.take_along_axis(dense, first[:, None, :], axis=2))
+    return first, local, weights
+
+
 class BSplinePath(PathFamily):
     """Clamped B-splines from ``start`` to ``goal`` with a fixed or free arrival time.
 
@@ -411,12 +475,29 @@ class BSplinePath(PathFamily):
         # offset into the span: a fast evaluation at any times (:func:`_span_polynomials`).
         self._breaks = np.unique(self.knots)
         self._poly = _span_polynomials(self.knots, order)
-        # Length: the polyline through 2049 equally spaced s (and 1025), one Richardson step.
-        self._len_basis_t = np.ascontiguousarray(BSpline.design_matrix(
-            np.linspace(0.0, 1.0, 2049), self.knots, self.degree).toarray().T)  # (n, 2049)
-        self._len_basis = np.ascontiguousarray(self._len_basis_t.T)  # (2049, n)
-        self._len_basis_diff = {step: np.ascontiguousarray(np.diff(self._len_basis_t[:, ::step],
-                                                                    axis=1)) for step in (1, 2)}
+        # Length: Gauss-Legendre quadrature of the speed per knot span (:meth:`length`).  The
+        # refinement's Newton method takes the span-local pieces (:meth:`length_and_gradient`),
+        # a population the dense basis ``dB/ds`` (n, Q) at all the nodes.
+        first, local, weights = _length_quadrature(self.knots, order)
+        self._speed_weights = weights  # (J, S) [unit s]
+        self._speed_local_t = np.ascontiguousarray(np.swapaxes(local, 1, 2))  # (J, order, S)
+        dense = np.zeros(local.shape[:2] + (n,))
+        np.put_along_axis(dense, first[:, None, :], local, axis=2)
+        self._speed_basis_t = np.ascontiguousarray(dense.reshape(-1, n).T)  # (n, Q)
+        # The Hessian's basis products dB_l dB_k at the nodes, one per pair l <= k of a span's
+        # functions (the Hessian is symmetric), and where each span's gradient and Hessian
+        # entries go in the flat (n, 2) and (n, 2, n, 2) arrays, for one np.bincount each (a
+        # sum in a fixed order).  The Hessian's entries come as (J, pair, [xx, xy, yx, yy]),
+        # then the off-diagonal pairs' (l < k) again for their mirror images.
+        pl, pk = np.triu_indices(order)
+        self._speed_pairs = np.ascontiguousarray(
+            np.swapaxes(local[:, :, pl] * local[:, :, pk], 1, 2))  # (J, pairs, S)
+        self._speed_mirror = pl != pk
+        self._grad_index = (2 * first[:, :, None] + np.arange(2)).ravel()
+        rows = 2 * first[:, pl, None] + np.array([0, 0, 1, 1])  # (J, pairs, 4)
+        cols = 2 * first[:, pk, None] + np.array([0, 1, 0, 1])
+        self._hess_index = np.r_[(rows * (2 * n) + cols).ravel(),
+                                 (cols * (2 * n) + rows)[:, self._speed_mirror].ravel()]
 
     def __repr__(self):
         timing = (f"arrival in [{self.t_min:g}, {self.t_goal:g}] s" if self.free_arrival
@@ -475,41 +556,50 @@ class BSplinePath(PathFamily):
         """:meth:`length` of one control polygon ``(n, 2)`` and its gradient ``(n, 2)``; with
         ``hessian``, also its Hessian ``(n, 2, n, 2)``.
 
-        ``smoothing`` ``eps`` [length] replaces each polyline segment's length ``|d|`` by
-        ``sqrt(|d|^2 + eps^2) - eps``, which is smooth where the path stands still (``d = 0``,
-        where ``|d|`` has a kink: a path that waits) and differs from ``|d|`` by at most
-        ``eps^2 / 2 |d|``.  Each segment's Hessian is ``(I - e e^T) / f``, ``f`` its smoothed
-        length plus ``eps`` and ``e = d / f``.
+        ``smoothing`` ``eps`` [length / unit s] replaces the speed ``|d|`` at each node of the
+        quadrature by ``sqrt(|d|^2 + eps^2) - eps``, which is smooth where the path stands
+        still (``d = 0``, where ``|d|`` has a kink: a path that waits) and lies between
+        ``|d| - eps`` and ``|d|``, so the length drops by less than ``eps`` [length] (the
+        weights sum to 1).  (Before the quadrature, ``eps`` was [length] per segment of a
+        2049-point polyline: the same smoothing is 2048 times that per unit s.)  The gradient is
+        ``sum_q w_q e_q^T dB_q`` and the Hessian ``sum_q w_q (I - e_q e_q^T) / f_q (x)
+        dB_q dB_q^T`` over the nodes ``q``, with ``f_q`` the smoothed speed plus ``eps``,
+        ``e_q = d_q / f_q`` and ``dB_q`` the basis derivatives there.
+
+        Every product is in a fixed order (:mod:`~ellipse_planner.fixed_order`), span by span
+        (only ``order`` basis functions are non-zero on each), and the entries are added up
+        by ``np.bincount``, in a fixed order too: the refinement that calls this must not
+        depend on the BLAS kernel's rounding.
         """
-        # Fixed-order products (:mod:`~ellipse_planner.fixed_order`): the refinement that
-        # calls this must not depend on the BLAS kernel's rounding.
-        curve = matmul(self._len_basis, pts)  # (S, 2)
-        total, grad = 0.0, np.zeros_like(curve)
-        hess = np.zeros((pts.shape[0], 2, pts.shape[0], 2)) if hessian else None
-        for step, weight in ((1, 4.0 / 3.0), (2, -1.0 / 3.0)):
-            sub = curve[::step]
-            d = np.diff(sub, axis=0)
-            sq = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
-            n = np.sqrt(sq + smoothing * smoothing) if smoothing else np.sqrt(sq)
-            total += weight * float(np.add.reduce(n - smoothing))
-            safe = np.where(n > 0, n, 1.0)
-            e = d / safe[:, None]
-            g = np.zeros_like(sub)
-            g[1:] += e
-            g[:-1] -= e
-            grad[::step] += weight * g
-            if hessian:
-                db = self._len_basis_diff[step]  # (n, K)
-                inv = np.where(n > 0, weight / safe, 0.0)
-                for a in range(2):
-                    for b in range(a, 2):
-                        m = (float(a == b) - e[:, a] * e[:, b]) * inv
-                        block = matmul(db * m[None, :], db.T)
-                        hess[:, a, :, b] += block
-                        if b != a:
-                            hess[:, b, :, a] += block.T
-        grad = matmul(self._len_basis_t, grad)
-        return (total, grad, hess) if hessian else (total, grad)
+        pts = np.asarray(pts, dtype=float)
+        n, eps = self.n_control, float(smoothing)
+        spans, nodes = self._speed_weights.shape
+        w = self._speed_weights.ravel()
+        # (the basis as a transposed view: matmul then takes its columns without a copy)
+        vel = matmul(self._speed_basis_t.T, pts)  # (Q, 2) [length / unit s]
+        f = vel[:, 0] * vel[:, 0]
+        f += vel[:, 1] * vel[:, 1]
+        if eps:
+            f += eps * eps
+        np.sqrt(f, out=f)
+        total = float(np.add.reduce(w * (f - eps)))
+        safe = np.where(f > 0, f, 1.0)
+        e = vel / safe[:, None]
+        parts = matmul(self._speed_local_t, (e * w[:, None]).reshape(spans, nodes, 2))
+        grad = np.bincount(self._grad_index, weights=parts.ravel(), minlength=2 * n)
+        if not hessian:
+            return total, grad.reshape(n, 2)
+        inv = np.where(f > 0, w / safe, 0.0)
+        ex, ey = e[:, 0], e[:, 1]
+        m = np.empty((spans, 3, nodes))  # [xx, xy, yy] of w (I - e e^T) / f
+        m[:, 0] = ((1.0 - ex * ex) * inv).reshape(spans, nodes)
+        m[:, 1] = (-(ex * ey) * inv).reshape(spans, nodes)
+        m[:, 2] = ((1.0 - ey * ey) * inv).reshape(spans, nodes)
+        blocks = matmul(self._speed_pairs, m.transpose(0, 2, 1))[..., [0, 1, 1, 2]]
+        hess = np.bincount(self._hess_index,
+                           weights=np.r_[blocks.ravel(), blocks[:, self._speed_mirror].ravel()],
+                           minlength=4 * n * n)
+        return total, grad.reshape(n, 2), hess.reshape(n, 2, n, 2)
 
     def bounds(self, domain):
         """Interior control points inside the domain; ``T`` in ``[t_min, t_goal]``."""
@@ -574,15 +664,33 @@ class BSplinePath(PathFamily):
         return np.hypot(*self.derivative_control_points(x).transpose(2, 0, 1)).max(axis=1)
 
     def length(self, x):
-        """Path length [length]: the polyline through 2049 points of the curve, extrapolated
-        with the 1025-point one (Richardson: the polyline's error is ``O(h^2)``); exact for
-        order 2 (the knots are among the points), about 1e-7 relative or better otherwise."""
+        """Path length [length]: Gauss-Legendre quadrature of the speed ``|dp/ds|`` over
+        ``s`` in ``[0, 1]``, 16 nodes on each of ``ceil(128 / spans)`` equal parts of each knot
+        span (:func:`_length_quadrature`); exact for order 2.
+
+        Measured against scipy's ``quad`` of the exact speed (``scipy.interpolate.BSpline``),
+        relative errors, orders 2 to 20, up to 8 spans more than the order (in brackets the
+        2049-point polyline with a Richardson step that this replaced):
+
+        - smooth paths: 3e-16 or below (3e-10; and 7e-5 at order 2 when the knots missed its
+          grid);
+        - where the path stands still (``p' = 0``) the speed has a kink, and the error falls
+          only as the square of the node spacing.  Three equal consecutive control points:
+          3e-10 or below (2e-8) where the path stops at a knot (a span's end) or only slows
+          down, but up to 2e-5 (9e-6) where, at order 9 or more with many spans, they make it
+          turn back inside a span; a cusp inside a span (``p'(s0) = 0``): 1e-7 to 4e-6 (8e-8
+          to 6e-6); the lattice seed's fits (:func:`~ellipse_planner.refine.fit_to_samples`,
+          which wait): 1e-7 or below (1.3e-7), and those refined: 3e-9 or below (3e-9);
+        - random control polygons in the unit square (sharp turns, near-cusps): up to 3e-6
+          (4e-6).
+        """
         # (contiguous operands: matmul on strided views falls off BLAS and is 100x slower)
         pts = np.ascontiguousarray(np.moveaxis(self.control_polygon(x), 2, 0))  # (2, P, n)
-        px, py = pts @ self._len_basis_t
-        fine = np.hypot(np.diff(px, axis=1), np.diff(py, axis=1)).sum(axis=1)
-        coarse = np.hypot(np.diff(px[:, ::2], axis=1), np.diff(py[:, ::2], axis=1)).sum(axis=1)
-        return fine + (fine - coarse) / 3.0
+        vel = pts @ self._speed_basis_t  # (2, P, Q) [length / unit s]
+        vel *= vel  # in place: fresh (P, Q) temporaries cost more than the arithmetic
+        speed = vel[0]
+        speed += vel[1]
+        return np.sqrt(speed, out=speed) @ self._speed_weights.ravel()
 
 
 def paper_path(scenario):

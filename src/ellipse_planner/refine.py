@@ -44,7 +44,15 @@ from .safe_sets import BoxSet
 
 __all__ = ["fit_to_samples", "refine", "space_time_seed"]
 
-LENGTH_SMOOTHING = 1e-7  # [length] per polyline segment: a path that waits stays smooth
+#: [length / unit s]: smooths the speed ``|dp/ds|`` at each node of the length's quadrature
+#: (:meth:`~ellipse_planner.paths.BSplinePath.length_and_gradient`), so a path that waits
+#: stays smooth.  It lowers the length by less than 2e-4 [length], by that much nearly
+#: uniformly where the path moves (which does not move the minimum: the rest varies by about
+#: ``eps^2 / 2 |dp/ds|``, 1e-8).  The value is what 1e-7 [length] per segment of the 2049-point
+#: polyline that the quadrature replaced amounted to (2048 segments per unit s): 1e-7 per unit
+#: s would leave a stand-still's kink nearly sharp, and a collapsed segment of a linear path
+#: then holds the refinement (one of notebook 06's plans came out 1.906 instead of 1.452).
+LENGTH_SMOOTHING = 2e-4
 
 
 def space_time_seed(objective, *, v_max, h=0.025, dt=0.05):
@@ -164,8 +172,9 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     polygon's slacks, smooth inside and continuously differentiable across the boundary),
     ``p(t_j)`` the position at each sample of the objective's grid, ``Q_i`` the velocity's
     control points and ``cost`` the objective's (the arrival time, or the length, smoothed
-    where the path stands still by :data:`LENGTH_SMOOTHING`, which changes it by less than
-    1e-7).  Obstacles are summed, not maxed, so there is no kink where two overlap.
+    where the path stands still by :data:`LENGTH_SMOOTHING`, which lowers it by less than
+    2e-4, almost uniformly).  Obstacles are summed, not maxed, so there is no kink where two
+    overlap.
 
     The arrival time ``T`` enters smoothly: every sample is used, at ``s = min(t_j / T, 1)``,
     so a sample that ``T`` passes moves continuously onto the goal, and the penalty and its
