@@ -48,7 +48,7 @@ def test_compare_lengths_is_scipy_mann_whitney_and_numpy_percentiles(results):
     assert c["difference"] == pytest.approx(np.median(b) - np.median(a))
     # the numbers the notebook and the READMEs quote
     assert round(c["b"]["median"], 4) == 1.4414  # RRT* 5 s, certified runs only
-    assert round(c["difference"], 3) == 0.006
+    assert round(c["difference"], 4) == 0.0035  # ours re-run after the seed stage (issue 19)
     assert c["p"] < 0.01
     swapped = compare_lengths(results, a=("RRTstar", 5.0), b=("ours", 0.0))
     assert swapped["p"] == pytest.approx(c["p"]) and swapped["u"] == 20 * 19 - c["u"]
