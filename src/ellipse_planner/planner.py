@@ -17,15 +17,19 @@ How certification is reached (mode ``"certified"``, the default):
    changes by at most ``L dt / 2`` (see :mod:`ellipse_planner.certify`); for the paper's
    obstacles near a box ``L`` is about 1 length/s, so a margin of 0.004 > 0.005 * 0.8 makes
    most sampled-safe solutions provably safe while costing little length.
-2. The final population is ranked by fitness; the best members that are collision-free on
-   the samples are certified against the true (un-grown) boxes, and the first that passes is
-   returned (:func:`~ellipse_planner.certify.certify_best`, the one repair step of every
+2. The final population is ranked by fitness, the members that are collision-free on the
+   samples first (the screen orders, it never vetoes); they are certified in turn against
+   the true (un-grown) boxes, and the first that passes is returned (:func:`~ellipse_planner.certify.certify_best`, the one repair step of every
    minimizer; one without a population has its ``x`` certified).  This costs a few
    milliseconds.
 3. If none passes, the minimizer is run again with the margin doubled (``max_attempts``
    runs in all; ``margin`` in the result is the last one used).
    If still none passes, ``success`` is False and the message says so: never a silent success
    with collisions.
+
+The smooth families (a :class:`~ellipse_planner.paths.BSplinePath` minimising length or
+time) first run the lattice seed stage instead (``seed`` below); the minimizer is their
+budgeted fallback.
 
 Mode ``"paper"`` runs the minimizer on the paper's objective exactly (no margin, no repair) and
 reports whether the sampled check passed (``sample_collision_free``) next to whether the path
