@@ -29,19 +29,42 @@ OMPL model
 - State space ``RealVectorStateSpace(3)`` of ``(x, y, tau)``, ``tau = t / horizon`` in
   [0, 1], so that OMPL's default distance weighs time and space alike; x, y bounded by the
   domain.
-- State validity: inside the bounds and outside every box at that time; a state at the goal
-  is valid only from ``t_wait`` on, the earliest arrival after which the goal point stays
-  clear on the check grid until the horizon (for the paper scenario the goal is never inside
-  a box, so ``t_wait`` = 0).
+- State validity: inside the bounds and outside every box at that time (broad phase below);
+  a state at the goal is valid only from ``t_wait`` on, the earliest arrival after which the
+  goal point stays clear on the check grid until the horizon (for the paper scenario the
+  goal is never inside a box, so ``t_wait`` = 0).
 - Motion validity (a ``MotionValidator`` subclass): time must not run backwards, the speed
   must stay <= ``V_MAX``, and the robot (moving at constant velocity) must be outside every
-  box at both ends and at every multiple of ``DT_CHECK`` = 0.5 ms in between, vectorized
-  with numpy over the samples (a coarse pass of every 16th sample first, which rejects most
-  colliding motions at a fraction of the cost).  The boxes are tabulated once on that grid
-  (:class:`BoxTable`, checked against ``safe_set_value`` before the runs); at the segment
-  ends, which fall between grid times, the centre and rotation are interpolated linearly
-  (within 1e-7 [length] of ``safe_set_value``).  This is a sampled check, not a proof; the
-  independent re-check and ``certify`` below judge the result.
+  box at both ends and at every multiple of ``DT_CHECK`` = 0.5 ms in between.  The boxes are
+  tabulated once on that grid (:class:`BoxTable`, checked against ``safe_set_value`` before
+  the runs); at the segment ends, which fall between grid times, the centre and rotation are
+  interpolated linearly (within 1e-7 [length] of ``safe_set_value``).  This is a sampled
+  check, not a proof; the independent re-check and ``certify`` below judge the result.
+- Broad phase of both checks (:meth:`BoxTable.near`).  The checks are Python callbacks, and
+  testing every obstacle at every sample made a motion check on the crowds cost milliseconds
+  (on crowd:50, RRTConnect found nothing in 1 s, after 588 checks): the benchmark timed our
+  checker, not OMPL's planning.  So the grid is cut into chunks of ``CHUNK`` = 64 samples
+  (32 ms).  Per chunk, every obstacle has a rectangle that holds a disc about its centre over
+  the chunk's samples (and the next chunk's first, towards which its last step
+  interpolates), of radius ``BoxTable.radius`` = ``hypot(hypot(h, k) + ext_a, hypot(h, k) +
+  ext_b)``, with ``ext_a``, ``ext_b`` the rotation terms of §3.1's half-widths: since
+  ``h |cos| + k |sin| <= hypot(h, k)``, that disc holds the box at every rotation, the
+  interpolated ones included.  The robot's rectangle in a chunk spans its positions at the
+  chunk's first and last times, clipped to the motion.  Only the (chunk, obstacle) pairs
+  whose rectangles meet (with ``PAD`` = 1e-9 for rounding) go to the exact test, vectorized
+  over those pairs' grid samples, and the two ends against the obstacles of their chunks; a
+  state goes to the exact test against the obstacles whose rectangle holds it.  Any other
+  obstacle is farther than its radius from the robot, so its margin is negative, and the
+  kept ones' margins are the same numbers: the answers are those of testing every obstacle
+  (``broad_phase=False``, the former code, coarse pass of every ``COARSE``-th sample
+  included).  :func:`check_broad_phase` asserts this before the runs, on 2000 random states
+  and 2000 random motions a scene, half of them near a box, and times both (the parent
+  prints the ratio and records it under ``broad_phase_check``).  The cost of a check now
+  grows with the obstacles near the robot, not with all of them.  On the motions a 2 s RRT*
+  run asked for (seed 0, kinematic rejections included), timed back to back against the
+  former code on a loaded 2-core machine (3-4 runs a scene), a motion check took 1.1-1.3x less
+  time on the paper scene (five large boxes), 7-10x less on crowd:50 (0.15-0.34 ms instead
+  of 1.3-2.5 ms) and 10-15x less on crowd:200 (0.33-0.41 ms instead of 3.7-5.1 ms).
 - Goal: a ``GoalSampleableRegion`` at (1, 1) with threshold 1e-9, sampling arrival times
   uniformly on ``[t_earliest, horizon]``, ``t_earliest = max(|goal - start| / V_MAX,
   t_wait)``.
@@ -157,7 +180,7 @@ markdown tables).  Expected time on 2 idle cores, about 2 hours:
 - OMPL's budgets: 10 seeds x (5 scenes x (1 + 5 + 5) s + 2 crowds x 30 s), 19 minutes;
 - start-up, box tables and the parent's checks: about 2 s a run on the small scenes, 12 s
   on crowd:200 (its box table takes about 5 s to build, its fine-grid check as long), about
-  18 minutes;
+  18 minutes; once a scene, :func:`check_broad_phase`, 3 s (paper) to 10-20 s (crowd:200);
 - ours' planning: on seed 0, when this was written, 3 s (paper), 1 s (crossing), 12 s
   (narrow gap), 5 s (crowd:50) and about 500 s (crowd:200, where the lattice seed did not
   certify, the GA ran, and the result did not certify either), about 1 h 30 min.
@@ -211,6 +234,8 @@ DT_FINE = 1e-4         # independent re-check grid [s]
 SIMPLIFY_TIME = 1.0    # cap on PathSimplifier.simplify [s]
 GOAL_THRESHOLD = 1e-9  # goal region radius [length]: only states exactly at the goal
 COARSE = 16           # stride of the motion validator's first, coarse pass [grid samples]
+CHUNK = 64            # broad phase's time chunk [grid samples]
+PAD = 1e-9            # broad phase's pad on every rectangle, far above rounding [length]
 GOAL_SAMPLES = 1_000_000  # maxSampleCount: no practical cap on goal samples
 CONFIGS = (("ours", 0.0), ("RRTConnect", 1.0), ("RRTstar", 1.0),
            ("RRTstar", 5.0), ("paper-length", 0.0))  # (planner, budget [s]; ours: none)
@@ -257,6 +282,11 @@ class BoxTable:
         Every obstacle's ``obstacle.box(t)``: centre [length], rotation [rad], half-widths.
     cos, sin : ndarray (O, N)
         ``cos(theta)``, ``sin(theta)``, so that grid samples need no trigonometry.
+    radius : ndarray (O,)
+        A disc about the centre of this radius [length] holds the obstacle's box at every
+        rotation (the broad phase's bound, :meth:`near`).
+    n_chunks : int
+        The broad phase's chunks of ``CHUNK`` grid samples.
     """
 
     def __init__(self, scenario, dt):
@@ -265,25 +295,97 @@ class BoxTable:
         self.t = np.arange(n + 1) * self.dt
         obstacles = scenario.obstacles
         rows = [obstacle.box(self.t) for obstacle in obstacles]
-        self.xc, self.yc, self.theta, self.a_rb, self.b_rb = (
-            np.array([np.broadcast_to(row[i], self.t.shape) for row in rows]) for i in range(5))
-        self.cos, self.sin = np.cos(self.theta), np.sin(self.theta)
+        # One (7, O, N) array, the named tables views of it, so that one gather reads them all.
+        self._tables = np.empty((7, len(obstacles), self.t.size))
+        for i in range(5):
+            self._tables[i] = [np.broadcast_to(row[i], self.t.shape) for row in rows]
+        self._tables[5], self._tables[6] = np.cos(self._tables[2]), np.sin(self._tables[2])
+        self.xc, self.yc, self.theta, self.a_rb, self.b_rb, self.cos, self.sin = self._tables
+        self._flat = self._tables.reshape(7, -1)  # (7, O N): obstacle o, sample k at o N + k
         # Off the grid the half-widths come from the interpolated rotation, by §3.1's
         # a_rb = h |cos theta| + k |sin theta| + (rotation term, constant in time); the half-
         # widths have kinks in theta, so interpolating them directly would be 1e-5 off.
         col = np.array([[o.h, o.k, ellipse_extent(o.a, o.b, -o.theta_bound, o.theta_bound),
                          ellipse_extent(o.b, o.a, -o.theta_bound, o.theta_bound)]
                         for o in obstacles])
-        self._h, self._k, self._ext_a, self._ext_b = (col[:, [i]] for i in range(4))
+        self._col = np.ascontiguousarray(col.T)[:, :, None]  # (4, O, 1): h, k, ext_a, ext_b
         a_rb, b_rb = self._half_widths(self.cos, self.sin)
         assert np.allclose(a_rb, self.a_rb, rtol=0, atol=1e-12), "a_rb formula != obstacle.box"
         assert np.allclose(b_rb, self.b_rb, rtol=0, atol=1e-12), "b_rb formula != obstacle.box"
+        self._chunk_rectangles()
 
-    def _half_widths(self, c, s):
+    def _chunk_rectangles(self):
+        # |u| < a_rb and |v| < b_rb give u^2 + v^2 < a_rb^2 + b_rb^2, and at any rotation
+        # (the interpolated ones between grid times included) h |cos| + k |sin| <= hypot(h, k)
+        # bounds the rotation-dependent part of a_rb and b_rb: a disc of radius
+        # hypot(hypot(h, k) + ext_a, hypot(h, k) + ext_b) about the centre holds the box.
+        h, k, ext_a, ext_b = self._col[:, :, 0]
+        hk = np.hypot(h, k)
+        self.radius = np.hypot(hk + ext_a, hk + ext_b)
+        reach = self.radius[:, None] * (1.0 + 1e-9) + PAD  # (O, 1) [length]
+        # Chunk c holds the grid samples c CHUNK .. (c + 1) CHUNK - 1.  Its rectangle covers the
+        # centre up to the next chunk's first sample too: a time in the chunk's last step
+        # interpolates towards it, and an interpolated centre lies between the two samples.
+        last = self.t.size - 1
+        starts = np.arange(0, last + 1, CHUNK)
+        nxt = np.minimum(starts + CHUNK, last)
+        rect = []
+        for centre in (self.xc, self.yc):
+            low = np.minimum(np.minimum.reduceat(centre, starts, axis=1), centre[:, nxt]) - reach
+            high = np.maximum(np.maximum.reduceat(centre, starts, axis=1), centre[:, nxt]) + reach
+            rect += [np.ascontiguousarray(low.T), np.ascontiguousarray(high.T)]
+        self.n_chunks = starts.size
+        self._xlo, self._xhi, self._ylo, self._yhi = rect  # (chunks, O) each
+
+    def _half_widths(self, c, s, rows=slice(None)):
         c, s = np.abs(c), np.abs(s)
-        return self._h * c + self._k * s + self._ext_a, self._h * s + self._k * c + self._ext_b
+        h, k, ext_a, ext_b = self._col[:, rows]
+        return h * c + k * s + ext_a, h * s + k * c + ext_b
 
-    def margin(self, x, y, t):
+    def chunk(self, t):
+        """The chunk of the grid step that :meth:`margin` interpolates in at time ``t`` [s]."""
+        return min(int(min(max(t / self.dt, 0.0), self.t.size - 1)), self.t.size - 2) // CHUNK
+
+    def near(self, p, q, chunks):
+        """The broad phase of the straight motion from ``p`` to ``q``, ``(x, y, t)``.
+
+        Tests the chunks ``chunks[0] .. chunks[1]`` (inclusive).  The robot's rectangle in a
+        chunk spans its positions at the chunk's first and last times, clipped to the motion
+        (the motion's ends in its first and last chunk); an obstacle's spans its disc
+        (``radius``) over the chunk, padded by ``PAD`` for rounding.
+
+        Returns
+        -------
+        c, o : ndarray of int
+            The chunks and obstacles whose rectangles meet.  For any other pair, every point
+            the robot is checked at in that chunk is farther than ``radius`` from the centre
+            :meth:`margin` and :meth:`grid_margin` use there, so its margin is negative.
+        """
+        (x0, y0, t0), (x1, y1, t1) = p, q
+        c0, c1 = chunks
+        if t1 > t0:
+            f = np.clip((np.arange(c0, c1 + 2) * (CHUNK * self.dt) - t0) / (t1 - t0), 0.0, 1.0)
+        else:
+            f = np.zeros(c1 - c0 + 2)
+        f[0], f[-1] = 0.0, 1.0
+        span = slice(c0, c1 + 1)
+        meet = None
+        for a, b, lo, hi in ((x0, x1, self._xlo, self._xhi), (y0, y1, self._ylo, self._yhi)):
+            v = a + f * (b - a)  # monotone in f (rounding is), so the chunk's ends bound it
+            first, last = (v[:-1, None], v[1:, None]) if b >= a else (v[1:, None], v[:-1, None])
+            m = (lo[span] <= last) & (hi[span] >= first)
+            meet = m if meet is None else meet & m
+        c, o = np.nonzero(meet)
+        return c + c0, o
+
+    def near_point(self, x, y, t):
+        """The obstacles whose chunk rectangle (:meth:`near`) holds ``(x, y)`` at time ``t``;
+        any other one's margin there is negative."""
+        c = self.chunk(t)
+        return np.flatnonzero((self._xlo[c] <= x) & (self._xhi[c] >= x)
+                              & (self._ylo[c] <= y) & (self._yhi[c] >= y))
+
+    def margin(self, x, y, t, rows=None):
         """Largest box margin over the obstacles at points ``(x, y)`` and any times ``t``.
 
         ``safe_set_value``'s "box" convention, ``min(a_rb - |u|, b_rb - |v|)`` maximised over
@@ -291,20 +393,20 @@ class BoxTable:
         At grid times the values are the tabulated boxes'; between grid times the centre and
         rotation are interpolated linearly (an error of order ``dt^2`` times the obstacles'
         accelerations, below 1e-6 here; checked by :func:`check_table`) and the half-widths
-        follow from the rotation.
+        follow from the rotation.  ``rows`` (int array, not empty): over these obstacles
+        only, each one's margin the same number as over all.
         """
         x, y, t = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, t))
         x, y, t = np.broadcast_arrays(x, y, t)
         s = np.clip(t / self.dt, 0.0, self.t.size - 1)
         k = np.minimum(s.astype(np.intp), self.t.size - 2)
         w = s - k
-
-        def at(arr):  # (O, n): linear in time between grid samples k and k + 1
-            return arr[:, k] * (1.0 - w) + arr[:, k + 1] * w
-
-        th = at(self.theta)
+        o = slice(None) if rows is None else np.asarray(rows)[:, None]
+        g = self._tables[:3]  # xc, yc, theta: linear in time between samples k and k + 1
+        xc, yc, th = g[:, o, k] * (1.0 - w) + g[:, o, k + 1] * w
         c, sn = np.cos(th), np.sin(th)
-        return self._margin(x, y, at(self.xc), at(self.yc), c, sn, *self._half_widths(c, sn))
+        half = self._half_widths(c, sn, slice(None) if rows is None else rows)
+        return self._margin(x, y, xc, yc, c, sn, *half)
 
     def grid_margin(self, x, y, grid):
         """:meth:`margin` at the grid times ``t[grid]``, with ``x``, ``y`` of that length.
@@ -313,6 +415,16 @@ class BoxTable:
         """
         return self._margin(x, y, self.xc[:, grid], self.yc[:, grid], self.cos[:, grid],
                             self.sin[:, grid], self.a_rb[:, grid], self.b_rb[:, grid])
+
+    def pair_margin(self, x, y, o, k):
+        """Box margin of obstacle ``o[i]`` at grid sample ``k[i]`` and point ``(x[i], y[i])``.
+
+        Elementwise (no maximum), the numbers :meth:`grid_margin` computes for those pairs.
+        """
+        xc, yc, _, a_rb, b_rb, c, s = np.take(self._flat, o * self.t.size + k, axis=1)
+        dx, dy = x - xc, y - yc
+        u, v = dx * c + dy * s, dy * c - dx * s
+        return np.minimum(a_rb - np.abs(u), b_rb - np.abs(v))
 
     @staticmethod
     def _margin(x, y, xc, yc, c, s, a_rb, b_rb):
@@ -380,21 +492,31 @@ class SpaceTimeProblem:
         """True when ``(x, y)`` is the goal (within the goal region's threshold)."""
         return math.hypot(x - self.goal[0], y - self.goal[1]) <= GOAL_THRESHOLD
 
-    def state_ok(self, x, y, t):
-        """Is the robot allowed at ``(x, y)`` [length] at time ``t`` [s]?"""
+    def state_ok(self, x, y, t, broad_phase=True):
+        """Is the robot allowed at ``(x, y)`` [length] at time ``t`` [s]?
+
+        ``broad_phase=False`` tests every obstacle (the reference :func:`check_broad_phase`
+        compares with); the answer is the same.
+        """
         xmin, xmax, ymin, ymax = self.domain
         if not (xmin <= x <= xmax and ymin <= y <= ymax and 0.0 <= t <= self.horizon):
             return False
         if self.at_goal(x, y) and t < self.t_wait:
             return False
-        return bool(self.table.margin(x, y, t)[0] <= 0.0)
+        if not broad_phase:
+            return bool(self.table.margin(x, y, t)[0] <= 0.0)
+        rows = self.table.near_point(x, y, t)
+        return rows.size == 0 or bool(self.table.margin(x, y, t, rows)[0] <= 0.0)
 
-    def motion_ok(self, p, q):
+    def motion_ok(self, p, q, broad_phase=True):
         """Is the straight, constant-velocity motion from ``p`` to ``q`` allowed?
 
-        ``p`` and ``q`` are ``(x, y, t)``.  Rejects time running backwards and speeds above
-        ``v_max``; then tests both ends and every grid time in between against the boxes,
-        vectorized over the samples (a coarse pass, then all of them).
+        ``p`` and ``q`` are ``(x, y, t)``, times in ``[0, horizon]``.  Rejects time running
+        backwards and speeds above ``v_max``; then tests both ends and every grid time in
+        between against the boxes, vectorized over the samples: with ``broad_phase`` (the
+        default) only the (chunk, obstacle) pairs :meth:`BoxTable.near` keeps, else every
+        obstacle (a coarse pass, then all samples; the reference of :func:`check_broad_phase`).
+        The answer is the same.
         """
         (x0, y0, t0), (x1, y1, t1) = p, q
         duration = t1 - t0
@@ -402,21 +524,120 @@ class SpaceTimeProblem:
             return False
         if self.at_goal(x1, y1) and t1 < self.t_wait:
             return False
-        if np.any(self.table.margin([x0, x1], [y0, y1], [t0, t1]) > 0.0):
-            return False
+        table = self.table
         # Grid times strictly inside (t0, t1): one contiguous slice of the tables.
-        dt = self.table.dt
-        k0, k1 = math.floor(t0 / dt) + 1, min(math.ceil(t1 / dt), self.table.t.size)
-        k = np.arange(k0, k1)
-        if k.size == 0:
+        dt = table.dt
+        k0, k1 = math.floor(t0 / dt) + 1, min(math.ceil(t1 / dt), table.t.size)
+        if not broad_phase:
+            if np.any(table.margin([x0, x1], [y0, y1], [t0, t1]) > 0.0):
+                return False
+            k = np.arange(k0, k1)
+            if k.size == 0:
+                return True
+            f = (k * dt - t0) / duration
+            x, y = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+            # A coarse pass first: most rejected motions are rejected by it, at 1/COARSE
+            # the cost.
+            for step in (COARSE, 1):
+                if np.any(table.grid_margin(x[::step], y[::step], slice(k0, k1, step)) > 0.0):
+                    return False
             return True
+        e0, e1 = table.chunk(t0), table.chunk(t1)
+        c, o = table.near(p, q, (e0, max(e1, (k1 - 1) // CHUNK)))
+        rows = np.unique(o[(c == e0) | (c == e1)])
+        if rows.size and np.any(table.margin([x0, x1], [y0, y1], [t0, t1], rows) > 0.0):
+            return False
+        # The grid samples of each pair's chunk inside (t0, t1), flattened.
+        lo, hi = np.maximum(c * CHUNK, k0), np.minimum((c + 1) * CHUNK, k1)
+        n = np.maximum(hi - lo, 0)
+        total = int(n.sum())
+        if total == 0:
+            return True
+        start = np.repeat(lo - (np.cumsum(n) - n), n)
+        k = start + np.arange(total)
         f = (k * dt - t0) / duration
         x, y = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
-        # A coarse pass first: most rejected motions are rejected by it, at 1/COARSE the cost.
-        for step in (COARSE, 1):
-            if np.any(self.table.grid_margin(x[::step], y[::step], slice(k0, k1, step)) > 0.0):
-                return False
-        return True
+        return not np.any(table.pair_margin(x, y, np.repeat(o, n), k) > 0.0)
+
+
+def check_broad_phase(problem, rng=0, n=2000):
+    """Assert that the broad phase changes no answer of ``state_ok`` and ``motion_ok``.
+
+    Compares ``broad_phase=True`` with the test of every obstacle (``broad_phase=False``) on
+    ``n`` random states and ``n`` random motions.  Half of the points lie near a box: a
+    random obstacle at a random grid time (half of them moved off it by up to half a step),
+    up to 1.5 times its ``radius`` from its centre, where the disc bound and the exact test
+    disagree most; the rest anywhere in the domain and time window.  Motions start at such
+    a point and last up to 0.35 of the horizon (about OMPL's range in tau), at speeds up to
+    ``v_max``; some wait in place, some take no time, some end at the horizon or the goal,
+    and some run backwards in time.
+
+    Returns
+    -------
+    dict
+        ``states``, ``motions``: how many; ``invalid_states``, ``invalid_motions``: how many
+        were rejected; ``seconds_per_motion``: the mean time of one ``motion_ok`` call [s]
+        with ``"all"`` obstacles and with the ``"broad"`` phase, timed call by call in
+        alternating order, so that a drift in the machine's load hits both alike.
+    """
+    rng = np.random.default_rng(rng)
+    table, horizon = problem.table, problem.horizon
+    xmin, xmax, ymin, ymax = problem.domain
+
+    def points(m):
+        near = rng.random(m) < 0.5
+        o = rng.integers(0, table.radius.size, m)
+        k = rng.integers(0, table.t.size, m)
+        r, phi = table.radius[o] * rng.uniform(0.0, 1.5, m), rng.uniform(0.0, 2.0 * np.pi, m)
+        jitter = np.where(rng.random(m) < 0.5, 0.0, rng.uniform(-0.5, 0.5, m) * table.dt)
+        x = np.where(near, table.xc[o, k] + r * np.cos(phi), rng.uniform(xmin, xmax, m))
+        y = np.where(near, table.yc[o, k] + r * np.sin(phi), rng.uniform(ymin, ymax, m))
+        t = np.where(near, table.t[k] + jitter, rng.uniform(0.0, horizon, m))
+        return np.clip(x, xmin, xmax), np.clip(y, ymin, ymax), np.clip(t, 0.0, horizon)
+
+    invalid_states = 0
+    for s in map(tuple, np.column_stack(points(n))):
+        answer = problem.state_ok(*s)
+        assert answer == problem.state_ok(*s, broad_phase=False), (
+            f"broad phase changes state_ok at {s}")
+        invalid_states += not answer
+
+    p = np.column_stack(points(n))
+    duration = 0.35 * horizon * rng.random(n) ** 2
+    kind = rng.random(n)
+    duration[kind < 0.02] = 0.0
+    speed = problem.v_max * rng.random(n)
+    speed[kind < 0.12] = 0.0  # waiting (and the zero-time motions)
+    phi = rng.uniform(0.0, 2.0 * np.pi, n)
+    step = np.column_stack([speed * duration * np.cos(phi), speed * duration * np.sin(phi),
+                            duration])
+    late = p[:, 2] + duration > horizon  # these end at p instead of starting there
+    q = np.where(late[:, None], p, p + step)
+    p = np.where(late[:, None], p - step, p)
+    end = (kind >= 0.12) & (kind < 0.13)  # end exactly at the horizon
+    q[end, 2], p[end, 2] = horizon, np.maximum(horizon - duration[end], 0.0)
+    goal = (kind >= 0.13) & (kind < 0.14)  # end at the goal, from half the top speed away
+    q[goal, :2] = problem.goal
+    p[goal, :2] = q[goal, :2] + (0.5 * problem.v_max * duration[goal, None]
+                                 * np.column_stack([np.cos(phi[goal]), np.sin(phi[goal])]))
+    back = kind >= 0.95  # time runs backwards
+    p[back], q[back] = q[back].copy(), p[back].copy()
+    p[:, :2] = np.clip(p[:, :2], [xmin, ymin], [xmax, ymax])
+    q[:, :2] = np.clip(q[:, :2], [xmin, ymin], [xmax, ymax])
+    p[:, 2], q[:, 2] = np.clip(p[:, 2], 0.0, horizon), np.clip(q[:, 2], 0.0, horizon)
+    seconds = {"all": 0.0, "broad": 0.0}
+    invalid = 0
+    for i, (a, b) in enumerate(zip(map(tuple, p), map(tuple, q), strict=True)):
+        answers = {}
+        for broad in ((False, True) if i % 2 else (True, False)):
+            t0 = time.perf_counter()
+            answers[broad] = problem.motion_ok(a, b, broad_phase=broad)
+            seconds["broad" if broad else "all"] += time.perf_counter() - t0
+        assert answers[True] == answers[False], f"broad phase changes motion_ok of {a} -> {b}"
+        invalid += not answers[True]
+    return {"states": n, "motions": n, "invalid_states": invalid_states,
+            "invalid_motions": invalid,
+            "seconds_per_motion": {key: value / n for key, value in seconds.items()}}
 
 
 # --- OMPL ---------------------------------------------------------------------------------
@@ -900,11 +1121,25 @@ def _environment():
             "platform": platform.platform()}
 
 
+def report_broad_phase(scene, result):
+    """One stderr line on a :func:`check_broad_phase` result."""
+    sec = result["seconds_per_motion"]
+    print(f"{scene}: broad phase agrees on {result['states']} states and {result['motions']} "
+          f"motions ({result['invalid_states']} and {result['invalid_motions']} rejected); a "
+          f"motion check {sec['all'] * 1e3:.2f} ms with every obstacle, "
+          f"{sec['broad'] * 1e3:.2f} ms with the broad phase ({sec['all'] / sec['broad']:.1f}x)",
+          file=sys.stderr)
+
+
 def run_paper(args):
     """The default mode: :data:`CONFIGS` on the paper scenario, ``args.seeds`` seeds."""
     scenario = paper_scenario()
-    # The workers trust their box table; check it once here (outside their timings).
-    check_table(scenario, SpaceTimeProblem(scenario).table)
+    # The workers trust their box table and broad phase; check them once here (outside their
+    # timings).
+    problem = SpaceTimeProblem(scenario)
+    check_table(scenario, problem.table)
+    broad = check_broad_phase(problem)
+    report_broad_phase("paper", broad)
     load_before = os.getloadavg()
     runs = []
     configs = [c for c in CONFIGS if args.only in (None, c[0])]
@@ -933,6 +1168,7 @@ def run_paper(args):
                      "simplify_time": SIMPLIFY_TIME, "goal_threshold": GOAL_THRESHOLD,
                      "safe_set": "box", "h": 0.02, "k": 0.02, "theta_bound_deg": 10.0,
                      "configs": [list(c) for c in CONFIGS], "seeds": list(range(args.seeds))},
+        "broad_phase_check": broad,
         "summary": rows,
         "runs": runs,
         "load_before": load_before, "load_after": load_after,
@@ -950,8 +1186,9 @@ def run_paper(args):
     print(f"\nload average before {load_before}, after {load_after}; wrote {args.out}")
 
 
-def scene_info(scenario, problem, setup_seconds):
-    """What the JSON records of a scene: its problem, uncertainty and ``t_wait``."""
+def scene_info(scenario, problem, setup_seconds, broad_phase):
+    """What the JSON records of a scene: its problem, uncertainty, ``t_wait`` and the
+    :func:`check_broad_phase` result ``broad_phase``."""
     o = scenario.obstacles[0]
     same = len({(q.h, q.k, q.theta_bound) for q in scenario.obstacles}) == 1
     return {"n_obstacles": len(scenario.obstacles), "domain": list(scenario.domain),
@@ -960,7 +1197,7 @@ def scene_info(scenario, problem, setup_seconds):
             "t_earliest": problem.t_earliest,
             "h": o.h if same else None, "k": o.k if same else None,
             "theta_bound_deg": math.degrees(o.theta_bound) if same else None,
-            "table_seconds": setup_seconds}
+            "table_seconds": setup_seconds, "broad_phase_check": broad_phase}
 
 
 def run_gallery(args):
@@ -979,13 +1216,16 @@ def run_gallery(args):
         scenario = scenario_from_spec(scene)
         problem = SpaceTimeProblem(scenario)
         setup_seconds[scene] = time.perf_counter() - t0  # what each worker repeats
-        # The workers trust their box table; check it once here (outside their timings).
+        # The workers trust their box table and broad phase; check them once here (outside
+        # their timings).
         check_table(scenario, problem.table)
+        broad = check_broad_phase(problem)
         scenarios[scene] = scenario
-        info[scene] = scene_info(scenario, problem, setup_seconds[scene])
+        info[scene] = scene_info(scenario, problem, setup_seconds[scene], broad)
         print(f"{scene}: {info[scene]['n_obstacles']} obstacles, t_wait "
               f"{problem.t_wait:g} s, box table {setup_seconds[scene]:.1f} s",
               file=sys.stderr)
+        report_broad_phase(scene, broad)
     kept, previous = [], None
     if args.only:
         previous = json.loads(args.out.read_text())
