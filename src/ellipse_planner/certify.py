@@ -169,7 +169,6 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         return Certificate(False, 0.0, None, "speed limit", -np.inf, 0, v_path, v_lim)
     obstacles = scenario.obstacles
     names = [o.name for o in obstacles]
-    v_path = float(path.speed_bound(x[None, :])[0])
     speeds = np.array([np.hypot(o.x.speed_bound(), o.y.speed_bound()) for o in obstacles])
     # A speed bound that is too small makes the Lipschitz bound too small, and the proof with
     # it (NaN or inf only ever leave intervals unproved).

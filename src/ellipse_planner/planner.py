@@ -142,11 +142,12 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
                 m *= 2.0  # between the samples the path cut a corner: keep further off
                 x = refine(objective_at(m), x, v_max=v_max, max_iter=SEED_MAX_ITER)
                 cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
-        entry.update(certified=bool(cert.certified), cost=_path_cost(obj, x),
+        cost_x = _path_cost(obj, x)
+        entry.update(certified=bool(cert.certified), cost=cost_x,
                      message=cert.message, margin=m,
                      converged=not any("no convergence" in str(c.message) for c in caught))
         if cert.certified:
-            found.append((_path_cost(obj, x), len(found), x, cert))
+            found.append((cost_x, len(found), x, cert))
             if len(found) == N_SEED_CERTIFIED:
                 break
     if not found:

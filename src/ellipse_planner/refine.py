@@ -163,6 +163,9 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     grid = objective.safe_set.grid(sc.obstacles, ts, grow)
     n_obs = len(sc.obstacles)
     reach = np.hypot(grid.half_u, grid.half_v)  # (O, T) a circle around each grown set
+    if avoid is not None:  # the avoided route may pass near the start and the goal
+        ends = np.minimum(np.hypot(X - sc.start[0], Y - sc.start[1]),
+                          np.hypot(X - sc.goal[0], Y - sc.goal[1])) < 4.0 * h
 
     def free_at(layer):
         """Nodes outside every grown set at ``ts[layer]``: each obstacle is tested only on
@@ -192,10 +195,7 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
                    np.broadcast_to(jj, inside.shape)[inside]] = False
         if avoid is not None:
             p = np.array([np.interp(ts[layer], avoid[:, 0], avoid[:, k]) for k in (1, 2)])
-            near = np.hypot(X - p[0], Y - p[1]) < 2.0 * h
-            ends = np.minimum(np.hypot(X - sc.start[0], Y - sc.start[1]),
-                              np.hypot(X - sc.goal[0], Y - sc.goal[1])) < 4.0 * h
-            ok &= ~(near & ~ends)
+            ok &= ~((np.hypot(X - p[0], Y - p[1]) < 2.0 * h) & ~ends)
         return ok
 
     gi, gj = int(np.argmin(np.abs(xs - sc.goal[0]))), int(np.argmin(np.abs(ys - sc.goal[1])))
@@ -425,7 +425,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         # clear (by delta) until the end of the grid.
         o = np.arange(n_obs)[:, None]
         gu, gv = grid.body(path.goal[0], path.goal[1], o, np.arange(t.size)[None])
-        blocked = np.any(grid.values(gu, gv + 0.0, o, np.arange(t.size)[None]) > -delta, axis=0)
+        blocked = np.any(grid.values(gu, gv, o, np.arange(t.size)[None]) > -delta, axis=0)
         if blocked.any():
             last = int(np.flatnonzero(blocked)[-1])
             lo[-1] = max(lo[-1], t[min(last + 1, t.size - 1)])
