@@ -339,8 +339,10 @@ def test_refinement_gradient_matches_finite_differences():
     f = captured["f"]
     for seed in (1, 2, 3):  # random points: inside boxes, over the speed limit
         x = np.r_[np.random.default_rng(seed).random(8) * 0.8 + 0.1, 5.0]
-        err = check_grad(lambda z: f(z, False)[0], lambda z: f(z, False)[1], x, epsilon=1e-7)
-        assert err < 1e-4 * max(1.0, np.linalg.norm(f(x, False)[1]))
+        err = check_grad(lambda z: f(z, False)[0], lambda z: f(z, True)[1], x, epsilon=1e-7)
+        assert err < 1e-4 * max(1.0, np.linalg.norm(f(x, True)[1]))
+        # a trial step's value-only evaluation gives the full evaluation's value, bit for bit
+        assert f(x, False)[0] == f(x, True)[0]
         # the Gauss-Newton Hessian is symmetric and positive semi-definite
         hess = f(x, True)[2]
         np.testing.assert_allclose(hess, hess.T, rtol=0, atol=1e-12 * np.abs(hess).max())
@@ -466,3 +468,21 @@ def test_a_crowd_in_metres_plans_through_the_seed_stage():
     assert res.certified and not res.fallback
     assert res.speed_bound <= 1.2
     assert np.hypot(15, 13) <= res.path_length < 1.02 * np.hypot(15, 13)
+
+
+def test_lattice_with_more_moves_than_an_int8_holds():
+    # r = floor(1.5 * 0.1 / 0.02) = 7: 177 moves, more than int8 back-pointers hold (this
+    # raised OverflowError); the route still keeps to the speed limit and off the sets.
+    path = bspline_path(SC, order=4, control_points=7)
+    obj = Objective(SC, path, margin=0.003)
+    rows = space_time_seed(obj, v_max=1.5, h=0.02, dt=0.1)
+    assert rows is not None
+    t, xy = rows[:, 0], rows[:, 1:]
+    assert np.allclose(xy[0], SC.start) and np.allclose(xy[-1], SC.goal)
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    assert step.max() <= 1.5 * 0.1 + 0.02  # a move spans at most v dt (the ends snap by < h)
+    assert step.max() > 6 * 0.02  # and long moves are really used
+    grown = Objective(SC, path, margin=0.003)
+    o, ti = np.arange(len(SC.obstacles))[:, None], np.rint(t / grown.dt).astype(int)[None]
+    gu, gv = grown.grid.body(xy[None, :, 0], xy[None, :, 1], o, ti)
+    assert not np.any(grown.grid.values(gu, gv, o, ti) > 0)  # every vertex outside the sets

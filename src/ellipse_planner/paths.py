@@ -552,7 +552,7 @@ class BSplinePath(PathFamily):
         return (order - 1) / (self.knots[order:order + self.n_control - 1]
                               - self.knots[1:self.n_control])
 
-    def length_and_gradient(self, pts, hessian=False, smoothing=0.0):
+    def length_and_gradient(self, pts, hessian=False, smoothing=0.0, gradient=True):
         """:meth:`length` of one control polygon ``(n, 2)`` and its gradient ``(n, 2)``; with
         ``hessian``, also its Hessian ``(n, 2, n, 2)``.
 
@@ -569,7 +569,8 @@ class BSplinePath(PathFamily):
         Every product is in a fixed order (:mod:`~ellipse_planner.fixed_order`), span by span
         (only ``order`` basis functions are non-zero on each), and the entries are added up
         by ``np.bincount``, in a fixed order too: the refinement that calls this must not
-        depend on the BLAS kernel's rounding.
+        depend on the BLAS kernel's rounding.  With ``gradient=False`` only the length is
+        returned (the same bits), for a line search's trial points.
         """
         pts = np.asarray(pts, dtype=float)
         n, eps = self.n_control, float(smoothing)
@@ -583,6 +584,8 @@ class BSplinePath(PathFamily):
             f += eps * eps
         np.sqrt(f, out=f)
         total = float(np.add.reduce(w * (f - eps)))
+        if not gradient:
+            return total
         safe = np.where(f > 0, f, 1.0)
         e = vel / safe[:, None]
         parts = matmul(self._speed_local_t, (e * w[:, None]).reshape(spans, nodes, 2))

@@ -84,6 +84,7 @@ SEED_ROUTES = (("shortest", 0.0, 0.5, False, 1.0, 1.0),
                ("wide berth", 1e-2, 2.0, False, 1.0, LATTICE_SPEED),
                ("another route", 1e-2, 0.5, True, 1.0, LATTICE_SPEED))
 SEED_MAX_ITER = 200  # Newton iterations per weight for a seed route (the planner certifies)
+SEED_WARM_ITER = 200  # (the weights before the last only bring the start near: no warning)
 N_SEED_CERTIFIED = 1  # the seed stage stops after this many certified routes (the cheapest wins)
 MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x, 4x margin
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
@@ -133,14 +134,15 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
             x = refine(obj, fit_to_samples(path, rows, scenario.domain), v_max=v_max,
-                       max_iter=SEED_MAX_ITER)
+                       max_iter=SEED_MAX_ITER, warm_max_iter=SEED_WARM_ITER)
             cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
             m = margin
             for _ in range(MARGIN_BUMPS):
                 if cert.certified or cert.reason == "speed limit" or m == 0:
                     break
                 m *= 2.0  # between the samples the path cut a corner: keep further off
-                x = refine(objective_at(m), x, v_max=v_max, max_iter=SEED_MAX_ITER)
+                x = refine(objective_at(m), x, v_max=v_max, max_iter=SEED_MAX_ITER,
+                           warm_max_iter=SEED_WARM_ITER)
                 cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
         cost_x = _path_cost(obj, x)
         entry.update(certified=bool(cert.certified), cost=cost_x,

@@ -45,6 +45,12 @@ from .safe_sets import BoxSet
 __all__ = ["fit_to_samples", "lattice_spacing", "refine", "space_time_seed"]
 
 LAM_DOWN = 3.0
+# A weight's run also stops after two accepted steps in a row that each lowered the function
+# by at most this much (relative): the sampled penalty makes narrow curved valleys where the
+# gradient stays at 1e-2..1e-1 while each step gains 1e-10 (steps of 1e-8 against a
+# curvature of 1e7), and hundreds of such steps bought less than 1e-6 of length.
+FTOL = 1e-10  # the last weight
+WARM_FTOL = 1e-7  # the weights before it
 WARM_GTOL = 1e-3  # gradient tolerance of the weights before the last
 SPEED_MARGIN = 1e-3  # relative: refine aims at v_max (1 - SPEED_MARGIN), so it lands inside
 #: [length / unit s]: smooths the speed ``|dp/ds|`` at each node of the length's quadrature
@@ -63,6 +69,7 @@ LATTICE_H = 0.025           # [length] spacing per unit of the start-goal distan
 LATTICE_TIME_COST = 1e-3    # [length/s] cost of time on the lattice: no dawdling among ties
 LATTICE_MAX_BYTES = 256 * 2**20  # [bytes] the lattice's peak memory, checked before allocation
 _CHUNK = 1 << 21            # (obstacle, node) pairs evaluated at a time
+_BLOCK = 1 << 19            # (layer, node) free flags computed at a time
 
 
 def lattice_spacing(scenario, v_max, *, h=None, dt=None, max_bytes=LATTICE_MAX_BYTES):
@@ -82,7 +89,7 @@ def lattice_spacing(scenario, v_max, *, h=None, dt=None, max_bytes=LATTICE_MAX_B
     h = LATTICE_H * scale if h is None else positive("h", h)
     for _ in range(64):
         step = LATTICE_RADIUS * h / v_max if dt is None else positive("dt", dt)
-        nbytes = _lattice_bytes(sc, h, step)
+        nbytes = _lattice_bytes(sc, h, step, v_max)
         if nbytes <= max_bytes:
             return h, step, nbytes
         h *= 1.25
@@ -90,16 +97,23 @@ def lattice_spacing(scenario, v_max, *, h=None, dt=None, max_bytes=LATTICE_MAX_B
                      f"on domain {sc.domain} at any spacing")
 
 
-def _lattice_bytes(sc, h, dt):
-    """Peak memory [bytes] of :func:`space_time_seed` at spacing ``h`` and step ``dt``."""
+def _lattice_bytes(sc, h, dt, v_max):
+    """Peak memory [bytes] of :func:`space_time_seed` at spacing ``h``, step ``dt`` and speed
+    ``v_max``."""
     xmin, xmax, ymin, ymax = sc.domain
     nodes = (np.floor((xmax - xmin) / h) + 2) * (np.floor((ymax - ymin) / h) + 2)
     layers = np.floor(sc.horizon / dt) + 2
-    pad = (np.sqrt(nodes) + 2 * LATTICE_RADIUS + 2) ** 2
-    # one back-pointer byte per node and layer; a few float and bool layers; a chunk of
-    # (obstacle, node) values (u, v and the margin function: 3 float arrays)
-    return int(layers * nodes + 8 * (pad + 4 * nodes) + 3 * 8 * min(_CHUNK, nodes
-                                                                       * max(len(sc.obstacles), 1)))
+    r = np.floor(v_max * dt / h + 1e-9)
+    n_moves = (2 * r + 1) ** 2  # at most the stencil's moves
+    pad = (np.sqrt(nodes) + 2 * r + 2) ** 2
+    # the back-pointers (one byte per node and layer, two with more than 127 moves); a few
+    # float layers; a block of free flags and the float temporaries of an avoided route; a
+    # stencil chunk (the gathered costs and their sums); a chunk of (obstacle, node) values
+    # (u, v and the margin function: 3 float arrays)
+    return int(layers * nodes * (1 if n_moves <= 127 else 2) + 8 * (pad + 4 * nodes)
+               + 25 * min(_BLOCK, layers * nodes)
+               + 16 * max(min(_CHUNK, nodes * n_moves), np.sqrt(nodes) * n_moves)
+               + 3 * 8 * min(_CHUNK, nodes * max(len(sc.obstacles), 1)))
 
 
 def _axis(lo, hi, anchor, h):
@@ -150,7 +164,7 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     if h is None or dt is None:
         h, dt, _ = lattice_spacing(sc, v_max, h=h, dt=dt, max_bytes=max_bytes)
     h, dt = positive("h", h), positive("dt", dt)
-    need = _lattice_bytes(sc, h, dt)
+    need = _lattice_bytes(sc, h, dt, v_max)
     if need > max_bytes:
         raise MemoryError(f"the space-time lattice at h = {h:g}, dt = {dt:g} s needs about "
                           f"{need / 2**20:.0f} MiB (limit {max_bytes / 2**20:.0f} MiB)")
@@ -167,35 +181,40 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
         ends = np.minimum(np.hypot(X - sc.start[0], Y - sc.start[1]),
                           np.hypot(X - sc.goal[0], Y - sc.goal[1])) < 4.0 * h
 
-    def free_at(layer):
-        """Nodes outside every grown set at ``ts[layer]``: each obstacle is tested only on
-        the nodes of the square around its circle (a few hundred, not the whole lattice)."""
-        ok = np.ones(X.shape, dtype=bool)
-        cx, cy, rad = grid.xc[:, layer], grid.yc[:, layer], reach[:, layer]
+    def free_block(l0, l1):
+        """Nodes outside every grown set at ``ts[l0:l1]``, ``(l1 - l0, nx, ny)``: each
+        obstacle is tested only on the nodes of the square around its circle (a few hundred,
+        not the whole lattice), every (obstacle, layer) pair of the block at once."""
+        lay = np.arange(l0, l1)
+        ok = np.ones((lay.size, nx, ny), dtype=bool)
+        cx, cy, rad = grid.xc[:, lay], grid.yc[:, lay], reach[:, lay]  # (O, B)
         i0 = np.clip(np.ceil((cx - rad - xs[0]) / h), 0, nx).astype(int)
         i1 = np.clip(np.floor((cx + rad - xs[0]) / h), -1, nx - 1).astype(int)
         j0 = np.clip(np.ceil((cy - rad - ys[0]) / h), 0, ny).astype(int)
         j1 = np.clip(np.floor((cy + rad - ys[0]) / h), -1, ny - 1).astype(int)
         wi, wj = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
-        hit = np.flatnonzero((wi > 0) & (wj > 0))
-        if hit.size:
-            size = int(wi[hit].max()) * int(wj[hit].max())
+        po, pb = np.nonzero((wi > 0) & (wj > 0))  # the (obstacle, layer) pairs that touch
+        if po.size:
+            size = int(wi[po, pb].max()) * int(wj[po, pb].max())
             step = max(1, _CHUNK // size)
-            for lo in range(0, hit.size, step):
-                o = hit[lo:lo + step]
-                ii = i0[o, None] + np.arange(int(wi[o].max()))  # (c, Wi)
-                jj = j0[o, None] + np.arange(int(wj[o].max()))  # (c, Wj)
-                valid = (ii <= i1[o, None])[:, :, None] & (jj <= j1[o, None])[:, None, :]
+            for lo in range(0, po.size, step):
+                o, b = po[lo:lo + step], pb[lo:lo + step]
+                ii = i0[o, b, None] + np.arange(int(wi[o, b].max()))  # (c, Wi)
+                jj = j0[o, b, None] + np.arange(int(wj[o, b].max()))  # (c, Wj)
+                valid = ((ii <= i1[o, b, None])[:, :, None]
+                         & (jj <= j1[o, b, None])[:, None, :])
                 ii = np.minimum(ii, nx - 1)[:, :, None]
                 jj = np.minimum(jj, ny - 1)[:, None, :]
-                oo = o[:, None, None]
-                u, v = grid.body(xs[ii], ys[jj], oo, layer)
-                inside = valid & (grid.values(u, v, oo, layer) > 0)
-                ok[np.broadcast_to(ii, inside.shape)[inside],
+                oo, ll = o[:, None, None], lay[b][:, None, None]
+                u, v = grid.body(xs[ii], ys[jj], oo, ll)
+                inside = valid & (grid.values(u, v, oo, ll) > 0)
+                ok[np.broadcast_to(b[:, None, None], inside.shape)[inside],
+                   np.broadcast_to(ii, inside.shape)[inside],
                    np.broadcast_to(jj, inside.shape)[inside]] = False
         if avoid is not None:
-            p = np.array([np.interp(ts[layer], avoid[:, 0], avoid[:, k]) for k in (1, 2)])
-            ok &= ~((np.hypot(X - p[0], Y - p[1]) < 2.0 * h) & ~ends)
+            px = np.interp(ts[lay], avoid[:, 0], avoid[:, 1])[:, None, None]
+            py = np.interp(ts[lay], avoid[:, 0], avoid[:, 2])[:, None, None]
+            ok &= ~((np.hypot(X - px, Y - py) < 2.0 * h) & ~ends)
         return ok
 
     gi, gj = int(np.argmin(np.abs(xs - sc.goal[0]))), int(np.argmin(np.abs(ys - sc.goal[1])))
@@ -217,15 +236,26 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     best, best_layer = np.inf, None
     last = min(ts.size - 1, int(np.floor(path.t_goal / dt + 1e-9)))
     wait = time_cost * dt
+    # Move m comes from (i + a_m, j + b_m): window (r + a_m, r + b_m) of the padded costs
+    # around (i, j).  The first move of least cost wins (argmin), as a loop over the moves in
+    # this order with a strict < would pick: ties are broken the same way on every machine.
+    wa = np.array([a + r for a, _, _ in moves])
+    wb = np.array([b + r for _, b, _ in moves])
+    inc = np.array([step + wait for _, _, step in moves])  # [length]
+    rows_per = max(1, _CHUNK // max(1, ny * len(moves)))  # lattice rows per stencil chunk
+    free, f0 = None, 0
     for layer in range(1, last + 1):
-        new = np.full((nx, ny), np.inf)
-        arg = np.zeros((nx, ny), dtype=np.int8)
-        for m, (a, b, step) in enumerate(moves):  # from (i + a, j + b): fixed order, strict <
-            cand = cost[r + a:r + a + nx, r + b:r + b + ny] + (step + wait)
-            better = cand < new
-            new[better] = cand[better]
-            arg[better] = m
-        new[~free_at(layer)] = np.inf
+        if free is None or layer - f0 >= free.shape[0]:
+            f0 = layer
+            free = free_block(f0, min(last + 1, f0 + max(1, _BLOCK // (nx * ny))))
+        win = np.lib.stride_tricks.sliding_window_view(cost, (2 * r + 1, 2 * r + 1))
+        new = np.empty((nx, ny))
+        arg = np.empty((nx, ny), dtype=np.int8 if len(moves) <= 127 else np.int16)
+        for i0 in range(0, nx, rows_per):
+            cand = win[i0:i0 + rows_per][:, :, wa, wb] + inc  # (rows, ny, moves)
+            arg[i0:i0 + rows_per] = np.argmin(cand, axis=-1)
+            new[i0:i0 + rows_per] = np.min(cand, axis=-1)
+        new[~free[layer - f0]] = np.inf
         cost[r:r + nx, r:r + ny] = new
         back.append(arg)
         # A fixed-arrival family must be at the goal at t_goal (waiting there before is free).
@@ -276,7 +306,7 @@ def fit_to_samples(path, rows, domain):
 
 
 def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e-7,
-           max_iter=500):
+           max_iter=500, warm_max_iter=None):
     """Shorten a :class:`~ellipse_planner.paths.BSplinePath` path locally (module docstring).
 
     For each weight ``w`` in turn, minimises the smooth function
@@ -304,14 +334,24 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     sets by far less than the margin.  The minimiser (:func:`_newton`) is a projected Newton
     method on the Gauss-Newton Hessian (the exact Hessian for the length,
     ``grad P grad P^T / 2 P`` per penalised pair), damped Levenberg-Marquardt style.  The last
-    weight's run stops when every free component of the gradient is at most ``gtol`` (or
-    when no step changes ``x`` any more, at the rounding floor); the weights before it only
-    bring the start near its minimum, to a gradient of 1e-3.  The sampled penalty has shallow local
+    weight's run stops when every free component of the gradient is at most ``gtol``, when
+    two accepted steps in a row each lower the function by at most :data:`FTOL` (relative),
+    or when no step changes ``x`` any more, at the rounding floor; the weights before it only
+    bring the start near its minimum (a gradient of :data:`WARM_GTOL`, steps that gain less
+    than :data:`WARM_FTOL`, or ``warm_max_iter`` iterations, silently).  The sampled penalty has shallow local
     minima about a sample's travel apart (``|v| dt``), so a start a rounding error away can in
     principle settle in a neighbouring one; what makes the result the same on every machine
     is that every product on this path is computed in a fixed order
     (:mod:`~ellipse_planner.fixed_order`), not by BLAS or LAPACK: **the refined parameters are
     the same bit for bit under every OpenBLAS kernel and numpy SIMD level.**
+
+    Parameters
+    ----------
+    max_iter : int
+        Newton iterations of the last weight's run; reaching it warns.
+    warm_max_iter : int, optional
+        Newton iterations of each earlier weight's run (default ``max_iter``); reaching it
+        does not warn (the last weight's run starts from wherever it stopped).
 
     Returns
     -------
@@ -321,8 +361,9 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     Warns
     -----
     RuntimeWarning
-        When a weight's run has not converged after ``max_iter`` iterations (a safeguard that
-        should not trigger; a convergent run takes tens to a couple of hundred).
+        When the last weight's run has not converged after ``max_iter`` iterations (a
+        safeguard; the planner's seed stage caps it lower and certifies the result either
+        way).
     """
     path, obj = objective.path, objective
     lo, hi = np.asarray(path.bounds(obj.scenario.domain), dtype=float).T
@@ -341,7 +382,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     nvar = 2 * m + int(path.free_arrival)
 
     def evaluate(x, w, hessian):
-        """Value, gradient ``(nvar,)`` and (with ``hessian``) Gauss-Newton Hessian."""
+        """With ``hessian``: value, gradient ``(nvar,)`` and Gauss-Newton Hessian; without:
+        the value only (the same bits), for a trial step."""
         pts = path.control_polygon(x)[0]
         T = x[-1] if path.free_arrival else path.t_goal
         grad = np.zeros(nvar)
@@ -349,13 +391,14 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         if obj.cost == "time":
             value = T
             grad[-1] += 1.0
+        elif not hessian:
+            value = path.length_and_gradient(pts, smoothing=LENGTH_SMOOTHING, gradient=False)
         else:
-            out = path.length_and_gradient(pts, hessian=hessian, smoothing=LENGTH_SMOOTHING)
+            out = path.length_and_gradient(pts, hessian=True, smoothing=LENGTH_SMOOTHING)
             value = out[0]
             grad[:2 * m] += out[1][1:-1].T.ravel()
-            if hessian:
-                hess[:2 * m, :2 * m] += out[2][1:-1, :, 1:-1, :].transpose(1, 0, 3, 2).reshape(
-                    2 * m, 2 * m)
+            hess[:2 * m, :2 * m] += out[2][1:-1, :, 1:-1, :].transpose(1, 0, 3, 2).reshape(
+                2 * m, 2 * m)
         if n_obs:
             # Only the samples before the arrival move; the later ones sit at the goal, where
             # the penalty is zero whenever the goal is clear by delta (any feasible path needs
@@ -386,9 +429,10 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 oi, tj = np.nonzero(np.ones(uu.shape, dtype=bool))  # row-major: fixed order
                 u, v = uu[oi, tj], vv[oi, tj]
             pen, du, dv = safe_set.penalty(grid, u, v, oi, tj, delta)
+            value += w * dt * float(np.add.reduce(pen))
+        if n_obs and hessian:
             c, sn = grid.cos[oi, tj], grid.sin[oi, tj]
             gw = np.stack([du * c - dv * sn, du * sn + dv * c], axis=-1)  # world (pairs, 2)
-            value += w * dt * float(np.add.reduce(pen))
             # Jacobian of each pair's position: basis row per control point, dp/dT for T.
             jac = np.zeros((tj.size, 2, nvar))
             bj = basis[tj, 1:-1]
@@ -399,7 +443,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             rows = gw[:, :, None] * jac  # (pairs, 2, nvar): dP/dx = sum over the 2 axes
             dpen = rows[:, 0] + rows[:, 1]
             grad += (w * dt) * np.add.reduce(np.ascontiguousarray(dpen.T), axis=-1)
-            if hessian and tj.size:
+            if tj.size:
                 keep = pen > 0
                 r = dpen[keep] / np.sqrt(2.0 * pen[keep])[:, None]
                 hess += (w * dt) * matmul(np.ascontiguousarray(r.T), r)
@@ -408,6 +452,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             q2 = c2 * (diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]) / (T * T)
             over = np.maximum(q2 - v_ref * v_ref, 0.0)
             value += w * dot(over, over)
+        if v_max is not None and hessian:
             # d q2 / d x: through the differences (incidence), and -2 q2 / T for T
             dq = np.zeros((q2.size, nvar))
             for a in range(2):
@@ -415,9 +460,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             if path.free_arrival:
                 dq[:, -1] = -2.0 * q2 / T
             grad += matvec(np.ascontiguousarray(dq.T), 2.0 * w * over)
-            if hessian:
-                r = dq[over > 0] * np.sqrt(2.0 * w)
-                hess += matmul(np.ascontiguousarray(r.T), r)
+            r = dq[over > 0] * np.sqrt(2.0 * w)
+            hess += matmul(np.ascontiguousarray(r.T), r)
         return value, grad, hess
 
     if path.free_arrival and n_obs:
@@ -430,15 +474,18 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             last = int(np.flatnonzero(blocked)[-1])
             lo[-1] = max(lo[-1], t[min(last + 1, t.size - 1)])
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    warm_max_iter = max_iter if warm_max_iter is None else int(warm_max_iter)
     for i, w in enumerate(weights):
         # the weights before the last only bring the start near the last one's minimum
-        tol = gtol if i == len(weights) - 1 else max(gtol, WARM_GTOL)
+        last = i == len(weights) - 1
+        tol = gtol if last else max(gtol, WARM_GTOL)
         x = _newton(lambda z, h, w=w: evaluate(z, w, h), x, lo, hi, gtol=tol,
-                    max_iter=max_iter)
+                    max_iter=max_iter if last else min(max_iter, warm_max_iter),
+                    ftol=FTOL if last else WARM_FTOL, warn=last)
     return x
 
 
-def _newton(fun, x, lo, hi, *, gtol, max_iter):
+def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True):
     """Minimise ``fun(x, hessian)`` on the box ``[lo, hi]`` from ``x`` (:func:`refine`).
 
     Each iteration solves ``(H_FF + lam D) d = -g_F`` on the free variables ``F`` (those not on
@@ -451,6 +498,7 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter):
     """
     f, g, H = fun(x, True)
     lam = 1e-3
+    small = 0  # consecutive accepted steps that lowered f by at most ftol (relative)
     for _ in range(max_iter):
         free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
         if not np.max(np.abs(np.where(free, g, 0.0))) > gtol:
@@ -476,8 +524,13 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter):
                 lam = max(lam / LAM_DOWN, 1e-12)
                 break
             lam *= 10.0
+        small = small + 1 if f - fn <= ftol * max(1.0, abs(f)) else 0
         x = xn
+        if small >= 2:
+            return x
         f, g, H = fun(x, True)
+    if not warn:
+        return x
     warnings.warn(f"refine: no convergence to gtol = {gtol:g} in {max_iter} iterations; the "
                   f"path is returned as it is (the planner certifies it either way)",
                   RuntimeWarning, stacklevel=3)
