@@ -13,13 +13,18 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import mannwhitneyu
 
-__all__ = ["LABELS", "compare_lengths", "find_results", "label", "lengths", "load_results",
+__all__ = ["GALLERY_RESULTS", "LABELS", "compare_lengths", "find_results", "gallery_lengths",
+           "gallery_verdicts", "label", "lengths", "load_gallery_results", "load_results",
            "motion_checks"]
+
+#: The gallery benchmark's file (``bench_ompl.py --gallery``, issue 19).
+GALLERY_RESULTS = "results_ompl_gallery.json"
 
 #: Table labels of the benchmark's planners.
 LABELS = {"ours": "ours (cubic, certified)", "RRTConnect": "RRTConnect + simplify",
           "RRTstar": "RRT* + simplify",
-          "paper-length": "paper's family, length (DE, certified)"}
+          "paper-length": "paper's family, length (DE, certified)",
+          "InformedRRTstar": "InformedRRT* + simplify"}
 
 
 def label(entry):
@@ -45,6 +50,41 @@ def load_results(path=None):
     """The benchmark's JSON (``find_results()`` by default) as a dict."""
     path = find_results() if path is None else Path(path)
     return json.loads(path.read_text(encoding="utf-8"))
+
+
+def load_gallery_results(path=None):
+    """The gallery benchmark's JSON (``benchmarks/results_ompl_gallery.json``) as a dict:
+    ``summary`` rows per scene and configuration, ``paired`` tests of ours against each OMPL
+    configuration per scene (Wilcoxon signed-rank on the seeds both solved, with a
+    ``verdict``), and every ``run``."""
+    return load_results(find_results(GALLERY_RESULTS) if path is None else path)
+
+
+def gallery_verdicts(results, against=("InformedRRTstar", 5.0)):
+    """``scene -> "beats" | "ties" | "loses"`` of ours against one OMPL configuration, from
+    the gallery results' paired tests (in the benchmark's scene order)."""
+    out = {}
+    for row in results["paired"]:
+        if (row["planner"], row["budget"]) == tuple(against):
+            out[row["scene"]] = row["verdict"]
+    if not out:
+        raise ValueError(f"{against!r} is not among the gallery results' paired tests")
+    return out
+
+
+def gallery_lengths(results, scene, *, certified_only=True):
+    """``label -> lengths`` of every configuration on one gallery scene (certified runs by
+    default), for :func:`~ellipse_planner.viz.comparison.plot_length_distributions`."""
+    runs = [r for r in results["runs"] if r["scene"] == scene]
+    if not runs:
+        raise ValueError(f"scene {scene!r} is not in the gallery results")
+    out = {}
+    for r in runs:
+        ok = r["success"] and (not certified_only or r["certify"]["certified"])
+        out.setdefault(label(r), [])
+        if ok:
+            out[label(r)].append(r["length"])
+    return out
 
 
 def _runs(results, planner, budget):
