@@ -63,7 +63,11 @@ def matmul(a, b):
 
 def cholesky_solve(a, b):
     """Solve ``a x = b`` for a symmetric positive definite ``a`` ``(n, n)`` and ``b`` ``(n,)`` or
-    ``(n, r)``, by the Cholesky factor computed row by row in Python (``n`` up to a few tens).
+    ``(n, r)``, by the Cholesky factor computed column by column (``n`` up to a few tens).
+
+    Each entry of the factor is ``(a_ij - sum_k<j l_ik l_jk) / l_jj``, the sum over the
+    contiguous last axis in numpy's fixed order: a whole column at once gives each entry the
+    bits that one entry at a time gives.
 
     Raises
     ------
@@ -73,15 +77,15 @@ def cholesky_solve(a, b):
     a = np.array(a, dtype=float)
     n = a.shape[0]
     low = np.zeros_like(a)
-    for i in range(n):
-        for j in range(i + 1):
-            s = a[i, j] - dot(low[i, :j], low[j, :j])
-            if i == j:
-                if not s > 0:
-                    raise np.linalg.LinAlgError("matrix is not positive definite")
-                low[i, i] = np.sqrt(s)
-            else:
-                low[i, j] = s / low[j, j]
+    for j in range(n):
+        s = a[j, j] - dot(low[j, :j], low[j, :j])
+        if not s > 0:
+            raise np.linalg.LinAlgError("matrix is not positive definite")
+        low[j, j] = np.sqrt(s)
+        if j + 1 < n:
+            below = a[j + 1:, j] - np.add.reduce(
+                np.ascontiguousarray(low[j + 1:, :j] * low[j, :j]), axis=-1)
+            low[j + 1:, j] = below / low[j, j]
     y = np.array(b, dtype=float)
     vec = y.ndim == 1
     y = y.reshape(n, -1)

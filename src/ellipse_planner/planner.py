@@ -111,6 +111,7 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
     jitter = 1.0 + LATTICE_JITTER * gen.uniform(-1.0, 1.0, size=2)
     h, dt = h * jitter[0], dt * jitter[1]
     routes, found = [], []
+    blocked = objective_at(0.0)  # the sets themselves, at the objective's samples
     for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
         v_lat = speed * v_top
         if other and not routes:
@@ -140,6 +141,8 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
             for _ in range(MARGIN_BUMPS):
                 if cert.certified or cert.reason == "speed limit" or m == 0:
                     break
+                if blocked.collisions(x[None])[0] > 0:
+                    break  # inside a set at a sample: no corner cut that a margin would fix
                 m *= 2.0  # between the samples the path cut a corner: keep further off
                 x = refine(objective_at(m), x, v_max=v_max, max_iter=SEED_MAX_ITER,
                            warm_max_iter=SEED_WARM_ITER)
