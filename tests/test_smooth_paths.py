@@ -486,3 +486,40 @@ def test_lattice_with_more_moves_than_an_int8_holds():
     o, ti = np.arange(len(SC.obstacles))[:, None], np.rint(t / grown.dt).astype(int)[None]
     gu, gv = grown.grid.body(xy[None, :, 0], xy[None, :, 1], o, ti)
     assert not np.any(grown.grid.values(gu, gv, o, ti) > 0)  # every vertex outside the sets
+
+
+def test_refinement_broad_phase_cache_changes_no_bit(monkeypatch):
+    # The cached candidates (refine._NearPairs) hold every pair the filters keep: refining
+    # with them gives the bits of rebuilding the candidates at every evaluation (pad 0).
+    import ellipse_planner.refine as refine_module
+    from ellipse_planner.gallery import gallery_scenario
+
+    sc = gallery_scenario("crowd", n_obstacles=50)
+    path = bspline_path(sc, order=4, control_points=7)
+    obj = Objective(sc, path, margin=0.003)
+    x0 = fit_to_samples(path, space_time_seed(obj, v_max=1.5), sc.domain)
+    cached = refine(obj, x0, v_max=1.5, max_iter=60)
+    monkeypatch.setattr(refine_module, "NEAR_PAD", 0.0)
+    assert refine(obj, x0, v_max=1.5, max_iter=60).tobytes() == cached.tobytes()
+    # and the candidates really contain the pairs near a moved path
+    rng = np.random.default_rng(0)
+    grid = obj.grid
+    reach = np.hypot(grid.half_u + 2e-4, grid.half_v + 2e-4)
+    monkeypatch.setattr(refine_module, "NEAR_PAD", 0.5)
+    near = refine_module._NearPairs(path, grid, reach, obj.t)
+    pts0 = path.control_polygon(cached)[0]
+    near(cached, pts0, cached[-1], int(np.searchsorted(obj.t, cached[-1])))
+    ref = near.ref
+    for _ in range(50):
+        x = cached + rng.normal(scale=near.pad / 20, size=cached.size)
+        x[-1] = cached[-1] * (1 + rng.normal(scale=1e-3))
+        pts, T = path.control_polygon(x)[0], x[-1]
+        n_move = int(np.searchsorted(obj.t, T))
+        ci, cj = near(x, pts, T, n_move)
+        pos = path.positions(x[None], obj.t[:n_move])[0]
+        exact = np.nonzero((np.abs(pos[None, :, 0] - grid.xc[:, :n_move]) < reach[:, :n_move])
+                           & (np.abs(pos[None, :, 1] - grid.yc[:, :n_move])
+                              < reach[:, :n_move]))
+        got = set(zip(ci.tolist(), cj.tolist()))
+        assert set(zip(*(e.tolist() for e in exact))) <= got
+    assert near.ref is ref  # these moves stayed within the pad: the candidates were reused

@@ -50,6 +50,7 @@ LAM_DOWN = 3.0
 # gradient stays at 1e-2..1e-1 while each step gains 1e-10 (steps of 1e-8 against a
 # curvature of 1e7), and hundreds of such steps bought less than 1e-6 of length.
 FTOL = 1e-10  # the last weight
+NEAR_PAD = 0.5  # the broad phase's candidates reach this share of the largest reach further
 WARM_FTOL = 1e-7  # the weights before it
 WARM_GTOL = 1e-3  # gradient tolerance of the weights before the last
 SPEED_MARGIN = 1e-3  # relative: refine aims at v_max (1 - SPEED_MARGIN), so it lands inside
@@ -381,6 +382,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     m = path.n_control - 2
     nvar = 2 * m + int(path.free_arrival)
 
+    near = _NearPairs(path, grid, reach, t) if boxed and n_obs else None
+
     def evaluate(x, w, hessian):
         """With ``hessian``: value, gradient ``(nvar,)`` and Gauss-Newton Hessian; without:
         the value only (the same bits), for a trial step."""
@@ -412,9 +415,12 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 # the set lies in the box (the box, the hull and the exact set do).  Broad
                 # phase: pairs within the box's circle along x, then along y, then the box in
                 # the body frame; each filter keeps the row-major (obstacle, sample) order.
-                dx = pos[None, :, 0] - grid.xc[:, :n_move]
-                oi, tj = np.nonzero(np.abs(dx) < reach[:, :n_move])
-                dxs = dx[oi, tj]
+                # The first two filters run on the candidates of :func:`_near_pairs` (every
+                # pair that can pass them), which are the same pairs in the same order.
+                ci, cj = near(x, pts, T, n_move)
+                dxs = pos[cj, 0] - grid.xc[ci, cj]
+                keep = np.abs(dxs) < reach[ci, cj]
+                oi, tj, dxs = ci[keep], cj[keep], dxs[keep]
                 dys = pos[tj, 1] - grid.yc[oi, tj]
                 keep = np.abs(dys) < reach[oi, tj]
                 oi, tj, dxs, dys = oi[keep], tj[keep], dxs[keep], dys[keep]
@@ -483,6 +489,52 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                     max_iter=max_iter if last else min(max_iter, warm_max_iter),
                     ftol=FTOL if last else WARM_FTOL, warn=last)
     return x
+
+
+class _NearPairs:
+    """Candidate (obstacle, sample) pairs for :func:`refine`'s broad phase, reused while the
+    path moves little.
+
+    At a reference point the candidates are the pairs whose sample lies within ``reach + R``
+    of the obstacle's centre along x and along y, ``R`` = :data:`NEAR_PAD` times the largest
+    reach, for the samples up to a little past the arrival.  Another point's samples have
+    moved by at most ``D = max_i |P_i - P_i'| + L |T - T'| / T'`` from the reference's
+    (partition of unity of the basis; ``L`` bounds ``|dp/ds|`` by the velocity's control
+    polygon, and a sample before the arrival moves by at most ``|T - T'| / T'`` in ``s``),
+    so while ``D < R`` every pair within ``reach`` of the new samples is a candidate: the
+    filters applied to the candidates keep exactly the pairs, in the same row-major order,
+    that they keep applied to every pair.  Otherwise the candidates are rebuilt there.
+    """
+
+    def __init__(self, path, grid, reach, t):
+        self.path, self.grid, self.reach, self.t = path, grid, reach, t
+        self.pad = NEAR_PAD * float(np.max(reach)) if reach.size else 0.0
+        self.factors = path.derivative_factors()
+        self.ref = None
+
+    def __call__(self, x, pts, T, n_move):
+        if self.ref is not None:
+            x_ref, pts_ref, T_ref, lip, n_cover, ci, cj = self.ref
+            moved = float(np.max(np.hypot(*(pts - pts_ref).T)))
+            moved += lip * abs(T - T_ref) / T_ref
+            if moved * (1.0 + 1e-9) + 1e-12 < self.pad and n_move <= n_cover:
+                keep = cj < n_move
+                return ci[keep], cj[keep]
+        # Rebuild at x: the samples up to a little past the arrival, the later ones at the
+        # goal as the path puts them.
+        n_cover = int(min(self.t.size, np.searchsorted(self.t, T * (1.0 + NEAR_PAD),
+                                                       side="left") + 1))
+        s = np.minimum(self.t[:n_cover] / T, 1.0)
+        pos = matmul(self.path.basis_at(s), pts)
+        grow = self.reach[:, :n_cover] + self.pad
+        near = ((np.abs(pos[None, :, 0] - self.grid.xc[:, :n_cover]) < grow)
+                & (np.abs(pos[None, :, 1] - self.grid.yc[:, :n_cover]) < grow))
+        ci, cj = np.nonzero(near)
+        diff = np.diff(pts, axis=0)
+        lip = float(np.max(self.factors * np.hypot(diff[:, 0], diff[:, 1])))
+        self.ref = (x.copy(), pts.copy(), T, lip, n_cover, ci, cj)
+        keep = cj < n_move
+        return ci[keep], cj[keep]
 
 
 def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True):
