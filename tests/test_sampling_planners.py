@@ -88,3 +88,60 @@ def test_readmes_quote_the_comparison_with_rrt_star(results):
         assert f"p = {c['p']:.1e}" in text
     assert "slows every planner alike" not in README
     assert "cannot go below about 1.52" not in README + BENCH_README
+
+
+@pytest.fixture(scope="module")
+def gallery():
+    from ellipse_planner.studies.sampling_planners import load_gallery_results
+
+    return load_gallery_results()
+
+
+def test_gallery_summary_recounts_from_the_runs(gallery):
+    # Every summary row's counts and medians follow from the committed per-run data.
+    for row in gallery["summary"]:
+        runs = [r for r in gallery["runs"] if (r["scene"], r["planner"], r["budget"])
+                == (row["scene"], row["planner"], row["budget"])]
+        ok = [r for r in runs if r["success"]]
+        assert row["runs"] == len(runs) == len(gallery["settings"]["seeds"])
+        assert row["success"] == len(ok)
+        assert row["certified"] == sum(r["certify"]["certified"] for r in ok)
+        if ok:
+            assert row["median_length"] == pytest.approx(np.median([r["length"] for r in ok]))
+        times = [r["plan_time"] + r["simplify_time"] for r in runs]
+        assert row["max_time"] == pytest.approx(max(times))
+        if row["planner"] == "ours":
+            assert row["fallbacks"] == sum(r["fallback"] for r in runs)
+
+
+def test_gallery_verdicts_are_scipy_wilcoxon_on_the_paired_seeds(gallery):
+    from scipy.stats import wilcoxon
+
+    from ellipse_planner.studies.sampling_planners import gallery_verdicts
+
+    alpha = gallery["settings"]["alpha"]
+    for row in gallery["paired"]:
+        found = [r for r in gallery["runs"] if r["scene"] == row["scene"] and r["success"]]
+        ours = {r["seed"]: r["length"] for r in found if r["planner"] == "ours"}
+        theirs = {r["seed"]: r["length"] for r in found
+                  if (r["planner"], r["budget"]) == (row["planner"], row["budget"])}
+        seeds = sorted(ours.keys() & theirs.keys())
+        assert row["seeds"] == seeds and row["n"] == len(seeds)
+        d = np.array([ours[s] - theirs[s] for s in seeds])
+        if d.size and np.any(d != 0):
+            p = wilcoxon(d).pvalue
+            assert row["p"] == pytest.approx(p)
+            med_o, med_t = np.median([ours[s] for s in seeds]), np.median([theirs[s] for s in seeds])
+            expect = ("ties" if p >= alpha or med_o == med_t
+                      else "beats" if med_o < med_t else "loses")
+            assert row["verdict"] == expect
+    verdicts = gallery_verdicts(gallery)
+    assert list(verdicts) == list(dict.fromkeys(r["scene"] for r in gallery["runs"]))
+
+
+def test_readme_states_each_gallery_verdict(gallery):
+    from ellipse_planner.studies.sampling_planners import gallery_verdicts
+
+    # README's per-scene table: | scene | ours against InformedRRT* 5 s | ...
+    for scene, verdict in gallery_verdicts(gallery).items():
+        assert f"| {scene} | {verdict} |" in README
