@@ -523,3 +523,29 @@ def test_refinement_broad_phase_cache_changes_no_bit(monkeypatch):
         got = set(zip(ci.tolist(), cj.tolist()))
         assert set(zip(*(e.tolist() for e in exact))) <= got
     assert near.ref is ref  # these moves stayed within the pad: the candidates were reused
+
+
+def test_direct_route_is_the_timed_segment_and_plans_the_crossing_straight():
+    from ellipse_planner.gallery import gallery_scenario
+    from ellipse_planner.refine import line_seed
+
+    sc = gallery_scenario("crossing")
+    path = bspline_path(sc, order=4, control_points=7)
+    obj = Objective(sc, path, margin=0.003)
+    rows = line_seed(obj, v_max=1.35)
+    t, xy = rows[:, 0], rows[:, 1:]
+    assert np.allclose(xy[0], sc.start) and np.allclose(xy[-1], sc.goal)
+    d = np.subtract(sc.goal, sc.start)
+    cross = (xy[:, 0] - sc.start[0]) * d[1] - (xy[:, 1] - sc.start[1]) * d[0]
+    assert np.max(np.abs(cross)) < 1e-12  # on the segment
+    assert np.max(np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)) <= 1.35 + 1e-9
+    grown = Objective(sc, path, margin=0.003)
+    o, ti = np.arange(len(sc.obstacles))[:, None], np.rint(t / grown.dt).astype(int)[None]
+    gu, gv = grown.grid.body(xy[None, :, 0], xy[None, :, 1], o, ti)
+    assert not np.any(grown.grid.values(gu, gv, o, ti) > 0)
+    # the straight line crosses the paper's E1 and E3 at every timing: no direct route there
+    assert line_seed(Objective(SC, path, margin=0.003), v_max=1.35) is None
+    res = plan(sc, rng=0, path=path, v_max=1.5)
+    assert res.certified and not res.fallback
+    assert res.seed_routes[0]["route"] == "direct" and res.seed_routes[0]["certified"]
+    assert np.hypot(*d) - 1e-9 <= res.path_length < np.hypot(*d) + 1e-4  # OMPL: 1.4142

@@ -60,7 +60,7 @@ from .checks import check_count, check_rng, check_scenario, nonneg_number
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import BSplinePath, resolve_path
-from .refine import fit_to_samples, lattice_spacing, refine, space_time_seed
+from .refine import fit_to_samples, lattice_spacing, line_seed, refine, space_time_seed
 from .safe_sets import get_safe_set
 
 __all__ = ["DEFAULT_MARGIN", "MODES", "plan"]
@@ -83,6 +83,11 @@ SEED_ROUTES = (("shortest", 0.0, 0.5, False, 1.0, 1.0),
                ("fine", 1e-2, 0.5, False, 0.5, LATTICE_SPEED),
                ("wide berth", 1e-2, 2.0, False, 1.0, LATTICE_SPEED),
                ("another route", 1e-2, 0.5, True, 1.0, LATTICE_SPEED))
+#: The direct route, tried first when the cost is the length: the straight segment, timed
+#: (:func:`~ellipse_planner.refine.line_seed`); no path is shorter.  A label, the clearance
+#: beyond the margin [its spacings], its spacing as a share of the lattice's, its top speed
+#: as a share of v_max.  ``None`` skips it.
+DIRECT_ROUTE = ("direct", 0.5, 0.5, LATTICE_SPEED)
 SEED_MAX_ITER = 200  # Newton iterations per weight for a seed route (the planner certifies)
 SEED_WARM_ITER = 200  # (the weights before the last only bring the start near: no warning)
 N_SEED_CERTIFIED = 1  # the seed stage stops after this many certified routes (the cheapest wins)
@@ -97,7 +102,8 @@ def _path_cost(obj, x):
 
 
 def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
-    """The lattice routes of :data:`SEED_ROUTES`, each fitted, refined and certified.
+    """The direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
+    :data:`SEED_ROUTES`, each fitted, refined and certified.
 
     Returns the cheapest certified ``(x, certificate)`` or ``(None, None)``; appends one
     dict per route to ``tried`` (what was tried and how it ended).  No new route starts
@@ -112,26 +118,9 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
     h, dt = h * jitter[0], dt * jitter[1]
     routes, found = [], []
     blocked = objective_at(0.0)  # the sets themselves, at the objective's samples
-    for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
-        v_lat = speed * v_top
-        if other and not routes:
-            continue
-        if tried and time.perf_counter() > deadline:
-            tried.append({"route": label, "found": False, "skipped": "time budget spent"})
-            break
-        try:
-            rows = space_time_seed(obj, v_max=v_lat, h=h * scale, dt=dt * scale,
-                                   clearance=margin + extra * h * scale, time_cost=time_cost,
-                                   avoid=routes[0] if other else None)
-        except MemoryError:
-            continue  # a finer lattice than the memory bound allows: not this route
-        entry = {"route": label, "found": rows is not None}
-        tried.append(entry)
-        if rows is None or any(r.shape == rows.shape and np.array_equal(r, rows)
-                               for r in routes):
-            entry["duplicate"] = rows is not None
-            continue
-        routes.append(rows)
+
+    def attempt(entry, rows):
+        """Fit, refine and certify one route; record how it ended in ``entry``."""
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
             x = refine(obj, fit_to_samples(path, rows, scenario.domain), v_max=v_max,
@@ -153,8 +142,38 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
                      converged=not any("no convergence" in str(c.message) for c in caught))
         if cert.certified:
             found.append((cost_x, len(found), x, cert))
-            if len(found) == N_SEED_CERTIFIED:
-                break
+
+    if obj.cost == "length" and DIRECT_ROUTE is not None:
+        label, extra, scale, speed = DIRECT_ROUTE
+        rows = line_seed(obj, v_max=speed * v_top, h=h * scale,
+                         clearance=margin + extra * h * scale)
+        entry = {"route": label, "found": rows is not None}
+        tried.append(entry)
+        if rows is not None:
+            attempt(entry, rows)
+    for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
+        if len(found) >= N_SEED_CERTIFIED:
+            break
+        v_lat = speed * v_top
+        if other and not routes:
+            continue
+        if tried and time.perf_counter() > deadline:
+            tried.append({"route": label, "found": False, "skipped": "time budget spent"})
+            break
+        try:
+            rows = space_time_seed(obj, v_max=v_lat, h=h * scale, dt=dt * scale,
+                                   clearance=margin + extra * h * scale, time_cost=time_cost,
+                                   avoid=routes[0] if other else None)
+        except MemoryError:
+            continue  # a finer lattice than the memory bound allows: not this route
+        entry = {"route": label, "found": rows is not None}
+        tried.append(entry)
+        if rows is None or any(r.shape == rows.shape and np.array_equal(r, rows)
+                               for r in routes):
+            entry["duplicate"] = rows is not None
+            continue
+        routes.append(rows)
+        attempt(entry, rows)
     if not found:
         return None, None
     _, _, x, cert = min(found, key=lambda f: f[:2])
@@ -246,12 +265,16 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         (over the whole interval) exceeds it is never certified.
     seed : {"lattice", None}
         For a :class:`~ellipse_planner.paths.BSplinePath` with a cost other than the paper's
-        (the "smooth pipeline"): ``"lattice"`` (the default) runs the seed stage first, the
-        space-time lattice routes of :data:`SEED_ROUTES` (a brisk one, a patient one that
-        may wait, one with a wider berth, one that must differ from the first: another side
-        or another timing; :func:`~ellipse_planner.refine.space_time_seed`), each fitted,
-        refined locally (:func:`~ellipse_planner.refine.refine`) and certified, refined
-        again at a doubled margin when it cuts a corner between samples; it keeps the
+        (the "smooth pipeline"): ``"lattice"`` (the default) runs the seed stage first: for
+        the length, the straight segment timed so that it keeps off the sets
+        (:data:`DIRECT_ROUTE`, :func:`~ellipse_planner.refine.line_seed`; no path is
+        shorter), then the space-time lattice routes of :data:`SEED_ROUTES` (the shortest,
+        a brisk one, one on a finer lattice, one with a wider berth, one that must differ
+        from the first: another side or another timing;
+        :func:`~ellipse_planner.refine.space_time_seed`), each fitted, refined locally
+        (:func:`~ellipse_planner.refine.refine`) and certified, refined again at a doubled
+        margin when it cuts a corner between samples (not when it stays inside a set at a
+        sample, which a margin does not fix); it keeps the
         cheapest certified one of the first :data:`N_SEED_CERTIFIED`.  Only when every route
         fails does the minimizer run, as a fallback (``fallback`` in the result, and
         ``progress`` is told); its best few members are refined too.  ``None`` skips the
@@ -283,8 +306,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         (each start's ``fun``, ``inf`` if not certified; the first is what ``n_starts=1``
         returns), ``attempts`` (runs of the chosen start), ``fallback`` (True when the smooth
         pipeline's minimizer fallback ran), ``fallback_runs``, ``seed_routes`` (one dict per
-        lattice route tried: ``route``, ``found``, ``certified``, ``cost``, ``message``,
-        ``margin``), ``seconds``.
+        route tried, the direct one included: ``route``, ``found``, ``certified``, ``cost``,
+        ``message``, ``margin``, ``converged``), ``seconds``.
     """
     t0 = time.perf_counter()
     scenario = check_scenario(scenario)
@@ -340,7 +363,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
                 runs += 1
                 fallback_runs += 1
                 if progress is not None:
-                    why = ("every lattice route failed to certify" if seed == "lattice"
+                    why = ("every seed route failed to certify" if seed == "lattice"
                            else "seed=None")
                     progress(f"{why}: running the {minimizer if isinstance(minimizer, str) else 'minimizer'} "
                              f"fallback (margin {m:g}, budget {max(left, 0):.0f} s)")
@@ -379,9 +402,12 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     how = f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}"
     name = minimizer if isinstance(minimizer, str) else how.lstrip(".")
     if res is None:
-        detail = "space-time lattice seed, refined"
+        kept = [e["route"] for e in tried if e.get("certified")]
+        detail = (f"seed route {kept[0]!r} " if kept else "seed route ") + (
+            "(the straight segment, timed), refined" if kept[:1] == ["direct"]
+            else "(space-time lattice), refined")
     elif refined:
-        detail = (f"{name} fallback (every lattice route failed to certify): "
+        detail = (f"{name} fallback (every seed route failed to certify): "
                   if seed == "lattice" else f"{name}: ") + getattr(res, "message", "")
     else:
         detail = f"{name}: " + getattr(res, "message", "")
@@ -394,7 +420,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
                    + f", but the path is not certified ({cert.message})")
     else:
         message = (f"no certified collision-free path found "
-                   + (f"by {len(tried)} lattice routes and " if refined and seed == "lattice"
+                   + (f"by {len(tried)} seed routes and " if refined and seed == "lattice"
                       else "in ")
                    + f"{runs} {name} runs (best path: {cert.message})")
     return OptimizeResult(

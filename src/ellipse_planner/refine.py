@@ -42,7 +42,7 @@ from .checks import nonneg, positive
 from .fixed_order import cholesky_solve, dot, matmul, matvec
 from .safe_sets import BoxSet
 
-__all__ = ["fit_to_samples", "lattice_spacing", "refine", "space_time_seed"]
+__all__ = ["fit_to_samples", "lattice_spacing", "line_seed", "refine", "space_time_seed"]
 
 LAM_DOWN = 3.0
 # A weight's run also stops after two accepted steps in a row that each lowered the function
@@ -280,6 +280,88 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     out = np.array(rows[::-1])
     out[0, 1:] = sc.start
     out[-1, 1:] = sc.goal
+    return out
+
+
+def line_seed(objective, *, v_max, h=None, dt=None, clearance=None):
+    """The straight segment from the start to the goal, timed: ``(t, x, y)`` rows, or None.
+
+    Beyond the paper.  No path is shorter than the segment, so when some timing of it keeps
+    off the safe sets (the robot waits, or slows, for the obstacles to pass), it is the
+    length's optimum.  The segment is cut into points ``h`` [length] apart (default half the
+    lattice's spacing, :func:`lattice_spacing`), time into steps of ``dt`` [s] (default
+    ``LATTICE_RADIUS h / v_max``); a point is free at a step when it lies outside every safe
+    set grown by ``clearance`` (default the objective's margin plus ``h / 2``).  Which points
+    the robot can be at after each step (moving at most ``v_max dt`` along the segment, either
+    way, through free points only) is one dilation per step; the rows reach the goal at the
+    earliest step from which the goal stays clear until the horizon (a fixed-arrival family:
+    at ``t_goal``), and go back through the steps moving as far as allowed, so the robot waits
+    only where it must.  Element-wise arithmetic and comparisons only: the same rows on every
+    machine.
+    """
+    v_max = positive("v_max", v_max)
+    sc, path = objective.scenario, objective.path
+    start, goal = np.asarray(sc.start, dtype=float), np.asarray(sc.goal, dtype=float)
+    length = float(np.hypot(*(goal - start)))
+    if h is None:
+        h = 0.5 * lattice_spacing(sc, v_max)[0]
+    h = positive("h", h)
+    dt = LATTICE_RADIUS * h / v_max if dt is None else positive("dt", dt)
+    n = max(2, int(np.ceil(length / h)) + 1)
+    frac = np.linspace(0.0, 1.0, n)
+    pts = start + frac[:, None] * (goal - start)  # (n, 2)
+    ts = dt * np.arange(int(np.floor(sc.horizon / dt + 1e-9)) + 1)
+    last = min(ts.size - 1, int(np.floor(path.t_goal / dt + 1e-9)))
+    grow = objective.margin + 0.5 * h if clearance is None else nonneg("clearance", clearance)
+    lay = np.arange(last + 1)
+    free = np.ones((lay.size, n), dtype=bool)
+    if sc.obstacles:
+        grid = objective.safe_set.grid(sc.obstacles, ts[:last + 1], grow)
+        reach = np.hypot(grid.half_u, grid.half_v)  # (O, T) a circle around each grown set
+        # distance from each centre to the segment, per step: only those within reach test
+        d = goal - start
+        rel_x, rel_y = grid.xc - start[0], grid.yc - start[1]
+        along = np.clip((rel_x * d[0] + rel_y * d[1]) / max(length * length, 1e-300), 0, 1)
+        gap = np.hypot(rel_x - along * d[0], rel_y - along * d[1])
+        for o in np.flatnonzero(np.any(gap < reach, axis=1)):
+            near = np.flatnonzero(gap[o] < reach[o])
+            u, v = grid.body(pts[None, :, 0], pts[None, :, 1], o, near[:, None])
+            free[near] &= ~(grid.values(u, v, o, near[:, None]) > 0)
+    # the goal itself, from the arrival on, outside the sets grown by the margin only
+    goal_grid = objective.safe_set.grid(sc.obstacles, ts, objective.margin)
+    o_all, t_all = np.arange(len(sc.obstacles))[:, None], np.arange(ts.size)[None]
+    gu, gv = goal_grid.body(goal[0], goal[1], o_all, t_all)
+    goal_free = ~np.any(goal_grid.values(gu, gv, o_all, t_all) > 0, axis=0)
+    goal_free_after = np.flip(np.logical_and.accumulate(np.flip(goal_free)))
+    r = int(np.floor(v_max * dt * (n - 1) / length + 1e-9)) if length > 0 else 0
+    if r < 1 and length > 0:
+        return None  # the step cannot move the robot one point: a finer time step is needed
+    at = np.zeros((lay.size, n), dtype=bool)  # where the robot can be after each step
+    at[0, 0] = free[0, 0]
+    arrival = None
+    for k in range(1, lay.size):
+        prev = np.concatenate([np.zeros(r, dtype=bool), at[k - 1], np.zeros(r, dtype=bool)])
+        window = np.zeros(n, dtype=bool)
+        for m in range(2 * r + 1):
+            window |= prev[m:m + n]
+        at[k] = window & free[k]
+        if not at[k].any():
+            return None
+        arrives = getattr(path, "free_arrival", True) or k == last
+        if arrives and at[k, -1] and goal_free_after[k]:
+            arrival = k
+            break
+    if arrival is None:
+        return None
+    idx = [n - 1]
+    for k in range(arrival, 0, -1):  # back through the steps, as far back as allowed
+        i = idx[-1]
+        lo = max(0, i - r)
+        cand = np.flatnonzero(at[k - 1, lo:min(n, i + r + 1)]) + lo
+        idx.append(int(cand[0]))
+    idx = np.array(idx[::-1])
+    out = np.column_stack([ts[:arrival + 1], pts[idx]])
+    out[0, 1:], out[-1, 1:] = start, goal
     return out
 
 
