@@ -175,20 +175,21 @@ writes ``benchmarks/results_ompl.json`` and prints a markdown table).
 
 ``.venv/bin/python benchmarks/bench_ompl.py --gallery``: every gallery scene, 10 seeds
 (writes ``benchmarks/results_ompl_gallery.json``, prints the summary and the paired tests as
-markdown tables).  Expected time on 2 idle cores, about 2 hours:
+markdown tables).  Expected time on 2 cores: 45 minutes (the run of 2026-12-17, load 1.0 to
+1.6):
 
 - OMPL's budgets: 10 seeds x (5 scenes x (1 + 5 + 5) s + 2 crowds x 30 s), 19 minutes;
-- start-up, box tables and the parent's checks: about 2 s a run on the small scenes, 12 s
-  on crowd:200 (its box table takes about 5 s to build, its fine-grid check as long), about
-  18 minutes; once a scene, :func:`check_broad_phase`, 3 s (paper) to 10-20 s (crowd:200);
-- ours' planning: on seed 0, when this was written, 3 s (paper), 1 s (crossing), 12 s
-  (narrow gap), 5 s (crowd:50) and about 500 s (crowd:200, where the lattice seed did not
-  certify, the GA ran, and the result did not certify either), about 1 h 30 min.
+- start-up, box tables and the parent's checks: about 3 s a run on the small scenes, 7 s
+  on crowd:200, about 18 minutes; once a scene, :func:`check_broad_phase`, 3 s (paper) to
+  10-20 s (crowd:200);
+- ours' planning, median per seed in that run's re-run: 0.5 s (paper), 0.15 s (crossing),
+  2.4 s (narrow gap), 2.2 s (crowd:50) and 6 s (crowd:200, worst 34 s), 2.5 minutes
+  over the 50 runs.
 
 The parent prints its estimate at the start (:func:`estimated_seconds`) and a revised one
 after every seed.  ``--scenes`` picks a subset, ``--seeds N`` changes the count,
-``--budget-scale 0.05`` gives a smoke test (``--seeds 1``: about 12 minutes, 8 of them ours
-on crowd:200), and ``--only PLANNER`` re-runs one planner on ``--scenes`` and merges it
+``--budget-scale 0.05`` gives a smoke test (with ``--seeds 1``, mostly start-up, box tables
+and ours), and ``--only PLANNER`` re-runs one planner on ``--scenes`` and merges it
 into the existing ``--out`` file (recorded under 'rerun' as "PLANNER SCENE").
 
 Both modes run one worker at a time so that the timings do not compete, and print progress
@@ -259,10 +260,10 @@ ANYTIME = ("RRTstar", "InformedRRTstar")  # planners that use their whole budget
 ALPHA = 0.05  # significance level of verdict()
 # For the estimate printed at the start only: a worker's start-up and imports [s] (besides
 # its box table and the parent's fine-grid check, each about as long as the parent's set-up
-# of the scene), and ours' plan() on seed 0, measured 2026-12-17 [s].
+# of the scene), and ours' plan() per seed, the mean of the gallery run of 2026-12-17 [s].
 RUN_OVERHEAD = 2.0
-OURS_SECONDS = {"paper": 3.0, "gallery:crossing": 1.0, "gallery:narrow-gap": 12.0,
-                "gallery:crowd:50": 5.0, "gallery:crowd:200": 500.0}
+OURS_SECONDS = {"paper": 0.6, "gallery:crossing": 0.3, "gallery:narrow-gap": 2.4,
+                "gallery:crowd:50": 2.3, "gallery:crowd:200": 9.4}
 
 
 class BoxTable:
