@@ -131,7 +131,8 @@ def test_gallery_verdicts_are_scipy_wilcoxon_on_the_paired_seeds(gallery):
         if d.size and np.any(d != 0):
             p = wilcoxon(d).pvalue
             assert row["p"] == pytest.approx(p)
-            med_o, med_t = np.median([ours[s] for s in seeds]), np.median([theirs[s] for s in seeds])
+            med_o = np.median([ours[s] for s in seeds])
+            med_t = np.median([theirs[s] for s in seeds])
             expect = ("ties" if p >= alpha or med_o == med_t
                       else "beats" if med_o < med_t else "loses")
             assert row["verdict"] == expect

@@ -437,6 +437,12 @@ def test_lattice_memory_is_bounded_on_any_domain():
         space_time_seed(obj, v_max=1.5, h=0.025, dt=0.05)
     rows = space_time_seed(obj, v_max=1.5)  # the default spacing scales with the problem
     assert rows is not None and np.array_equal(rows[-1, 1:], big.goal)
+    # The direct route checks its tables too: a horizon of 10^7 s at steps of 0.008 s.
+    from ellipse_planner.refine import line_seed
+
+    long = dataclasses.replace(SC, horizon=1e7)
+    with pytest.raises(MemoryError, match="direct route.*MiB"):
+        line_seed(Objective(long, bspline_path(long), dt=10.0, margin=0.003), v_max=1.35)
 
 
 def _metric_crowd(sx=15.0, sy=13.0, tau=15.0):
@@ -520,8 +526,8 @@ def test_refinement_broad_phase_cache_changes_no_bit(monkeypatch):
         exact = np.nonzero((np.abs(pos[None, :, 0] - grid.xc[:, :n_move]) < reach[:, :n_move])
                            & (np.abs(pos[None, :, 1] - grid.yc[:, :n_move])
                               < reach[:, :n_move]))
-        got = set(zip(ci.tolist(), cj.tolist()))
-        assert set(zip(*(e.tolist() for e in exact))) <= got
+        got = set(zip(ci.tolist(), cj.tolist(), strict=True))
+        assert set(zip(*(e.tolist() for e in exact), strict=True)) <= got
     assert near.ref is ref  # these moves stayed within the pad: the candidates were reused
 
 

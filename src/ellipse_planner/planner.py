@@ -19,9 +19,9 @@ How certification is reached (mode ``"certified"``, the default):
    most sampled-safe solutions provably safe while costing little length.
 2. The final population is ranked by fitness, the members that are collision-free on the
    samples first (the screen orders, it never vetoes); they are certified in turn against
-   the true (un-grown) boxes, and the first that passes is returned (:func:`~ellipse_planner.certify.certify_best`, the one repair step of every
-   minimizer; one without a population has its ``x`` certified).  This costs a few
-   milliseconds.
+   the true (un-grown) boxes, and the first that passes is returned
+   (:func:`~ellipse_planner.certify.certify_best`, the one repair step of every minimizer;
+   one without a population has its ``x`` certified).  This costs a few milliseconds.
 3. If none passes, the minimizer is run again with the margin doubled (``max_attempts``
    runs in all; ``margin`` in the result is the last one used).
    If still none passes, ``success`` is False and the message says so: never a silent success
@@ -145,12 +145,16 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
 
     if obj.cost == "length" and DIRECT_ROUTE is not None:
         label, extra, scale, speed = DIRECT_ROUTE
-        rows = line_seed(obj, v_max=speed * v_top, h=h * scale,
-                         clearance=margin + extra * h * scale)
-        entry = {"route": label, "found": rows is not None}
-        tried.append(entry)
-        if rows is not None:
-            attempt(entry, rows)
+        try:
+            rows = line_seed(obj, v_max=speed * v_top, h=h * scale,
+                             clearance=margin + extra * h * scale)
+        except MemoryError as err:
+            tried.append({"route": label, "found": False, "skipped": str(err)})
+        else:
+            entry = {"route": label, "found": rows is not None}
+            tried.append(entry)
+            if rows is not None:
+                attempt(entry, rows)
     for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
         if len(found) >= N_SEED_CERTIFIED:
             break
@@ -365,7 +369,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
                 if progress is not None:
                     why = ("every seed route failed to certify" if seed == "lattice"
                            else "seed=None")
-                    progress(f"{why}: running the {minimizer if isinstance(minimizer, str) else 'minimizer'} "
+                    what = minimizer if isinstance(minimizer, str) else "minimizer"
+                    progress(f"{why}: running the {what} "
                              f"fallback (margin {m:g}, budget {max(left, 0):.0f} s)")
                 chosen, cert, res = _fallback(scenario, objective_at(m), fmin, gen, options,
                                               n_certify, v_max, max(left, 0.0), progress)
@@ -419,7 +424,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
                    + ("passed" if sample_ok else f"found {rep['collisions']} colliding samples")
                    + f", but the path is not certified ({cert.message})")
     else:
-        message = (f"no certified collision-free path found "
+        message = ("no certified collision-free path found "
                    + (f"by {len(tried)} seed routes and " if refined and seed == "lattice"
                       else "in ")
                    + f"{runs} {name} runs (best path: {cert.message})")

@@ -1,4 +1,4 @@
-"""Fast planning for the smooth families: a space-time lattice seed and a local refinement.
+"""Fast planning for the smooth families: a direct or lattice seed, and a local refinement.
 
 Beyond the paper.  A population method alone is slow in the 10-15 dimensions of a clamped
 cubic spline with a free arrival time (:class:`~ellipse_planner.paths.BSplinePath`), so
@@ -9,27 +9,28 @@ cubic spline with a free arrival time (:class:`~ellipse_planner.paths.BSplinePat
    nodes lie outside every safe set grown by ``margin + h / 2``.  Time only moves forward,
    so the lattice is a layered graph and dynamic programming over the layers finds the
    exact lattice optimum with a few array shifts per layer.  It picks the homotopy class
-   and the timing: which side of each obstacle, and when.
+   and the timing: which side of each obstacle, and when.  Before it, for the length,
+   :func:`line_seed` times the straight segment from the start to the goal (no path is
+   shorter) on the same principle, in one dimension.
 2. :func:`fit_to_samples` turns that polyline into the family's parameters (least squares
    on the control points, the lattice path's arrival time), and :func:`refine` shortens it
    locally: a smooth penalty on the sampled safe sets (grown by the objective's margin, plus
    ``delta``) and on the speed bound above ``v_max``, minimised by a damped Newton method
-   to a gradient tolerance.
+   to a gradient tolerance (or until its steps gain next to nothing).
 
 Neither step proves anything: the planner certifies the result
 (:func:`~ellipse_planner.certify.certify`) and checks its speed bound, and falls back on the
 minimizer when the seed does not certify.
 
-What is guaranteed across machines: the lattice uses element-wise arithmetic and comparisons
-only, and the fit
-and the refinement compute every product in a fixed order
+What is guaranteed across machines: the lattice and the direct route use element-wise
+arithmetic and comparisons only, and the fit and the refinement compute every product in a
+fixed order
 (:mod:`~ellipse_planner.fixed_order`) with no BLAS or LAPACK call, so the refined
 parameters are the same **bit for bit** under every OpenBLAS kernel and numpy SIMD level
 (``tests/test_blas_kernels.py`` checks Prescott, Sandybridge, Haswell and SkylakeX, and numpy
-without its AVX2 and AVX-512 paths).  The refinement also converges: each run stops at a
-stated gradient tolerance, not at an iteration cap, so a start that differs in its last bits
-lands at the same local minimum to far more digits than are printed, unless it sits on the
-ridge between two of the sampled penalty's shallow minima.
+without its AVX2 and AVX-512 paths).  Where a run stops (a gradient tolerance, steps that gain
+less than 1e-10 of the function, or the seed stage's cap on iterations) is decided by those
+same bits, so it is the same everywhere too.
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ LAM_DOWN = 3.0
 # gradient stays at 1e-2..1e-1 while each step gains 1e-10 (steps of 1e-8 against a
 # curvature of 1e7), and hundreds of such steps bought less than 1e-6 of length.
 FTOL = 1e-10  # the last weight
-NEAR_PAD = 0.5  # the broad phase's candidates reach this share of the largest reach further
 WARM_FTOL = 1e-7  # the weights before it
+NEAR_PAD = 0.5  # the broad phase's candidates reach this share of the largest reach further
 WARM_GTOL = 1e-3  # gradient tolerance of the weights before the last
 SPEED_MARGIN = 1e-3  # relative: refine aims at v_max (1 - SPEED_MARGIN), so it lands inside
 #: [length / unit s]: smooths the speed ``|dp/ds|`` at each node of the length's quadrature
@@ -283,7 +284,8 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     return out
 
 
-def line_seed(objective, *, v_max, h=None, dt=None, clearance=None):
+def line_seed(objective, *, v_max, h=None, dt=None, clearance=None,
+              max_bytes=LATTICE_MAX_BYTES):
     """The straight segment from the start to the goal, timed: ``(t, x, y)`` rows, or None.
 
     Beyond the paper.  No path is shorter than the segment, so when some timing of it keeps
@@ -298,6 +300,12 @@ def line_seed(objective, *, v_max, h=None, dt=None, clearance=None):
     at ``t_goal``), and go back through the steps moving as far as allowed, so the robot waits
     only where it must.  Element-wise arithmetic and comparisons only: the same rows on every
     machine.
+
+    Raises
+    ------
+    MemoryError
+        When the points, the steps and the obstacles' tables there would need more than
+        ``max_bytes`` (a horizon very long for the speed limit and the distance).
     """
     v_max = positive("v_max", v_max)
     sc, path = objective.scenario, objective.path
@@ -310,7 +318,14 @@ def line_seed(objective, *, v_max, h=None, dt=None, clearance=None):
     n = max(2, int(np.ceil(length / h)) + 1)
     frac = np.linspace(0.0, 1.0, n)
     pts = start + frac[:, None] * (goal - start)  # (n, 2)
-    ts = dt * np.arange(int(np.floor(sc.horizon / dt + 1e-9)) + 1)
+    steps = int(np.floor(sc.horizon / dt + 1e-9)) + 1
+    # two flags per point and step; per obstacle and step, the two grids' frames (7 floats
+    # each) and the gaps to the segment (4 floats)
+    need = steps * (2 * n + 8 * 18 * len(sc.obstacles))
+    if need > max_bytes:
+        raise MemoryError(f"the direct route at h = {h:g}, dt = {dt:g} s needs about "
+                          f"{need / 2**20:.0f} MiB (limit {max_bytes / 2**20:.0f} MiB)")
+    ts = dt * np.arange(steps)
     last = min(ts.size - 1, int(np.floor(path.t_goal / dt + 1e-9)))
     grow = objective.margin + 0.5 * h if clearance is None else nonneg("clearance", clearance)
     lay = np.arange(last + 1)
@@ -421,10 +436,10 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     two accepted steps in a row each lower the function by at most :data:`FTOL` (relative),
     or when no step changes ``x`` any more, at the rounding floor; the weights before it only
     bring the start near its minimum (a gradient of :data:`WARM_GTOL`, steps that gain less
-    than :data:`WARM_FTOL`, or ``warm_max_iter`` iterations, silently).  The sampled penalty has shallow local
-    minima about a sample's travel apart (``|v| dt``), so a start a rounding error away can in
-    principle settle in a neighbouring one; what makes the result the same on every machine
-    is that every product on this path is computed in a fixed order
+    than :data:`WARM_FTOL`, or ``warm_max_iter`` iterations, silently).  The sampled penalty
+    has shallow local minima about a sample's travel apart (``|v| dt``), so a start a
+    rounding error away can in principle settle in a neighbouring one; what makes the result
+    the same on every machine is that every product on this path is computed in a fixed order
     (:mod:`~ellipse_planner.fixed_order`), not by BLAS or LAPACK: **the refined parameters are
     the same bit for bit under every OpenBLAS kernel and numpy SIMD level.**
 
@@ -497,8 +512,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 # the set lies in the box (the box, the hull and the exact set do).  Broad
                 # phase: pairs within the box's circle along x, then along y, then the box in
                 # the body frame; each filter keeps the row-major (obstacle, sample) order.
-                # The first two filters run on the candidates of :func:`_near_pairs` (every
-                # pair that can pass them), which are the same pairs in the same order.
+                # The first two filters run on the candidates of :class:`_NearPairs` (every
+                # pair that can pass them): the same pairs come out, in the same order.
                 ci, cj = near(x, pts, T, n_move)
                 dxs = pos[cj, 0] - grid.xc[ci, cj]
                 keep = np.abs(dxs) < reach[ci, cj]
