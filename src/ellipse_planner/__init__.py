@@ -7,7 +7,8 @@ names of the core.
 The core is the flat set of modules here, in the paper's order: ``geometry`` (§3.1),
 ``scenario`` (and ``gallery``, seeded scenarios beyond the paper's), ``paths`` (§2, §4),
 ``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and ``minimizers``, ``planner``,
-``robustness`` (§4.1), ``sweep`` (parameter sweeps on any executor), ``cli``; ``checks`` holds
+``robustness`` (§4.1), ``uncertainty`` (models of bounds that change with time, not yet read by
+the planner), ``sweep`` (parameter sweeps on any executor), ``cli``; ``checks`` holds
 the argument checks they share.  ``ellipse_planner.studies`` holds what the notebooks compute and
 ``ellipse_planner.viz`` every figure, slider panel and table; the core imports neither.
 """
@@ -68,13 +69,24 @@ from .scenario import (
     scenario_to_toml,
 )
 from .sweep import make_tasks, run_sweep, run_task, sweep_executor
+from .uncertainty import (
+    UNCERTAINTY_MODELS,
+    Bounded,
+    Growing,
+    Tabulated,
+    Uncertainty,
+    register_uncertainty_model,
+    uncertainty_from_dict,
+)
 
 __all__ = [
     "AreaEstimate",
     "BSplinePath",
+    "Bounded",
     "Certificate",
     "Conservativeness",
     "GALLERY",
+    "Growing",
     "MINIMIZERS",
     "Objective",
     "Obstacle",
@@ -89,6 +101,9 @@ __all__ = [
     "Sinusoid",
     "SplinePath",
     "Table",
+    "Tabulated",
+    "UNCERTAINTY_MODELS",
+    "Uncertainty",
     "bspline_path",
     "certify",
     "certify_best",
@@ -114,6 +129,7 @@ __all__ = [
     "register_minimizer",
     "register_path_family",
     "register_safe_set",
+    "register_uncertainty_model",
     "resolve_path",
     "robustness",
     "run_sweep",
@@ -131,6 +147,7 @@ __all__ = [
     "uncertain_box",
     "uncertain_set_area",
     "uncertain_set_radius",
+    "uncertainty_from_dict",
     "world_aabb",
 ]
 

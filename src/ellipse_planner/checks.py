@@ -16,6 +16,7 @@ import numbers
 import numpy as np
 
 __all__ = [
+    "MAX_MAGNITUDE",
     "broadcast_shapes",
     "check_box_params",
     "check_count",
@@ -27,6 +28,13 @@ __all__ = [
     "positive",
     "real_array",
 ]
+
+
+# Largest |value| of any number in a scenario file and of an obstacle's semi-axes and
+# uncertainty, whatever its unit ([length], [s], [rad], [deg], [rad/s]).  Squares and products
+# of a few such numbers (1e12, 1e24) stay far below float overflow (1.8e308), so the boxes,
+# the objective and the certificate's speed bounds never overflow.
+MAX_MAGNITUDE = 1e6
 
 
 def _is_real(value):

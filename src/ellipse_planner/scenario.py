@@ -103,8 +103,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .checks import nonneg
+from .checks import MAX_MAGNITUDE, nonneg
 from .geometry import uncertain_box
+from .uncertainty import exact_degrees as _exact_degrees
 
 __all__ = [
     "MAX_MAGNITUDE",
@@ -123,11 +124,8 @@ __all__ = [
 ]
 
 MAX_SCENARIO_BYTES = 64 * 2**20  # [bytes] largest file load_scenario reads (64 MiB)
-# Largest |value| of any number in a scenario file and of an obstacle's semi-axes and
-# uncertainty, whatever its unit ([length], [s], [rad], [deg], [rad/s]).  Squares and products
-# of a few such numbers (1e12, 1e24) stay far below float overflow (1.8e308), so the boxes,
-# the objective and the certificate's speed bounds never overflow.
-MAX_MAGNITUDE = 1e6
+# MAX_MAGNITUDE (from checks, shared with the uncertainty models): the largest |value| of any
+# number in a file and of an obstacle's semi-axes and uncertainty.
 
 
 @dataclass(frozen=True)
@@ -716,20 +714,6 @@ def _toml_string(text):
 
 def _toml_array(values):
     return "[" + ", ".join(_toml_number(v) for v in values) + "]"
-
-
-def _exact_degrees(theta_bound):
-    """Degrees ``d`` with ``np.deg2rad(d) == theta_bound`` exactly, the nearest float
-    otherwise (then the file reads back within an ulp or two)."""
-    d = float(np.rad2deg(theta_bound))
-    candidates = [d]
-    for direction in (np.inf, -np.inf):
-        c = d
-        for _ in range(4):
-            c = float(np.nextafter(c, direction))
-            candidates.append(c)
-    exact = [c for c in candidates if float(np.deg2rad(c)) == theta_bound]
-    return exact[0] if exact else d
 
 
 def _toml_sinusoid(s):
