@@ -245,3 +245,35 @@ def test_reported_margin_is_the_last_one_used():
     assert res.margin == pytest.approx(0.004)  # 0.001, 0.002, 0.004: three runs
     one = plan(sc, rng=0, max_attempts=1, max_generations=3, margin=0.001)
     assert one.margin == 0.001
+
+
+def test_every_registry_refuses_a_taken_name():
+    # One duplicate policy (issue 20): path families and the gallery used to overwrite
+    # silently, while safe sets and minimizers refused.
+    from ellipse_planner import (
+        GALLERY,
+        PATH_FAMILIES,
+        bspline_path,
+        get_path,
+        register_gallery_scenario,
+        register_path_family,
+    )
+    from ellipse_planner.gallery import GalleryEntry
+    from ellipse_planner.uncertainty import Bounded, register_uncertainty_model
+
+    before = PATH_FAMILIES["bspline"]
+    with pytest.raises(ValueError, match="path family 'bspline' is already registered"):
+        register_path_family("bspline", lambda sc, **kw: bspline_path(sc, order=2))
+    assert PATH_FAMILIES["bspline"] is before
+    crowd = GALLERY["crowd"]
+    with pytest.raises(ValueError, match="gallery scenario 'crowd' is already registered"):
+        register_gallery_scenario("crowd", GalleryEntry(*crowd))
+    assert GALLERY["crowd"] is crowd
+    with pytest.raises(ValueError, match="already registered"):
+        register_uncertainty_model(Bounded)
+    # a new name is still welcome
+    try:
+        register_path_family("bspline-quadratic", lambda sc, **kw: bspline_path(sc, order=3))
+        assert get_path("bspline-quadratic", paper_scenario()).order == 3
+    finally:
+        PATH_FAMILIES.pop("bspline-quadratic", None)

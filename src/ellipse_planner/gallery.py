@@ -255,11 +255,14 @@ GALLERY = {
 
 
 def register_gallery_scenario(name, entry):
-    """Add a :class:`GalleryEntry` to :data:`GALLERY` under ``name``."""
+    """Add a :class:`GalleryEntry` to :data:`GALLERY` under ``name``, which must not be taken
+    (every registry of the package refuses a duplicate rather than replace it silently)."""
     if not isinstance(name, str) or not name or ":" in name:
         raise ValueError(f"name must be a non-empty string without ':' (got {name!r})")
     if not isinstance(entry, GalleryEntry):
         raise TypeError(f"entry must be a GalleryEntry (got {type(entry).__name__})")
+    if name in GALLERY:
+        raise ValueError(f"gallery scenario {name!r} is already registered")
     GALLERY[name] = entry
     return entry
 

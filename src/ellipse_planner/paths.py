@@ -720,11 +720,18 @@ PATH_FAMILIES = {"paper": paper_path, "bspline": bspline_path}
 
 
 def register_path_family(name, factory):
-    """Add ``factory(scenario, **options) -> PathFamily`` to :data:`PATH_FAMILIES`."""
+    """Add ``factory(scenario, **options) -> PathFamily`` to :data:`PATH_FAMILIES`.
+
+    The name must not be taken: like every registry of the package (safe sets, minimizers,
+    the gallery, uncertainty models), this one refuses a duplicate rather than replace the
+    family silently.
+    """
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string (got {name!r})")
     if not callable(factory):
         raise TypeError(f"factory must be callable (got {factory!r})")
+    if name in PATH_FAMILIES:
+        raise ValueError(f"path family {name!r} is already registered")
     PATH_FAMILIES[name] = factory
     return factory
 
