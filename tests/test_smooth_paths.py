@@ -514,14 +514,14 @@ def test_refinement_broad_phase_cache_changes_no_bit(monkeypatch):
     monkeypatch.setattr(refine_module, "NEAR_PAD", 0.5)
     near = refine_module._NearPairs(path, grid, reach, obj.t)
     pts0 = path.control_polygon(cached)[0]
-    near(cached, pts0, cached[-1], int(np.searchsorted(obj.t, cached[-1])))
+    near(pts0, cached[-1], int(np.searchsorted(obj.t, cached[-1])))
     ref = near.ref
     for _ in range(50):
         x = cached + rng.normal(scale=near.pad / 20, size=cached.size)
         x[-1] = cached[-1] * (1 + rng.normal(scale=1e-3))
         pts, T = path.control_polygon(x)[0], x[-1]
         n_move = int(np.searchsorted(obj.t, T))
-        ci, cj = near(x, pts, T, n_move)
+        ci, cj = near(pts, T, n_move)
         pos = path.positions(x[None], obj.t[:n_move])[0]
         exact = np.nonzero((np.abs(pos[None, :, 0] - grid.xc[:, :n_move]) < reach[:, :n_move])
                            & (np.abs(pos[None, :, 1] - grid.yc[:, :n_move])

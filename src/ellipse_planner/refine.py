@@ -118,6 +118,17 @@ def _lattice_bytes(sc, h, dt, v_max):
                + 3 * 8 * min(_CHUNK, nodes * max(len(sc.obstacles), 1)))
 
 
+def _goal_clear_from(objective, ts):
+    """``(T,)`` flags: the goal point stays outside every set grown by the objective's margin
+    at every time of ``ts`` from this one to the last (an arrival there may wait)."""
+    sc = objective.scenario
+    o_all, t_all = np.arange(len(sc.obstacles))[:, None], np.arange(ts.size)[None]
+    grid = objective.safe_set.grid(sc.obstacles, ts, objective.margin)
+    gu, gv = grid.body(sc.goal[0], sc.goal[1], o_all, t_all)
+    free = ~np.any(grid.values(gu, gv, o_all, t_all) > 0, axis=0)
+    return np.flip(np.logical_and.accumulate(np.flip(free)))
+
+
 def _axis(lo, hi, anchor, h):
     """Lattice coordinates on [lo, hi] with spacing h through ``anchor`` (the start)."""
     first = anchor - np.floor((anchor - lo) / h + 1e-9) * h
@@ -177,7 +188,6 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     nx, ny = X.shape
     grow = objective.margin + 0.5 * h if clearance is None else nonneg("clearance", clearance)
     grid = objective.safe_set.grid(sc.obstacles, ts, grow)
-    n_obs = len(sc.obstacles)
     reach = np.hypot(grid.half_u, grid.half_v)  # (O, T) a circle around each grown set
     if avoid is not None:  # the avoided route may pass near the start and the goal
         ends = np.minimum(np.hypot(X - sc.start[0], Y - sc.start[1]),
@@ -223,11 +233,7 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
     si, sj = int(np.argmin(np.abs(xs - sc.start[0]))), int(np.argmin(np.abs(ys - sc.start[1])))
     # The goal itself (not its node) must stay outside the sets grown by the margin from the
     # arrival to the horizon: one point, so every layer is cheap.
-    o_all, t_all = np.arange(n_obs)[:, None], np.arange(ts.size)[None]
-    goal_grid = objective.safe_set.grid(sc.obstacles, ts, objective.margin)
-    gu, gv = goal_grid.body(sc.goal[0], sc.goal[1], o_all, t_all)
-    goal_free = ~np.any(goal_grid.values(gu, gv, o_all, t_all) > 0, axis=0)
-    goal_free_after = np.flip(np.logical_and.accumulate(np.flip(goal_free)))
+    goal_free_after = _goal_clear_from(objective, ts)
     r = int(np.floor(v_max * dt / h + 1e-9))
     moves = [(a, b, float(np.hypot(a, b) * h)) for a in range(-r, r + 1)
              for b in range(-r, r + 1) if np.hypot(a, b) * h <= v_max * dt + 1e-12]
@@ -343,11 +349,7 @@ def line_seed(objective, *, v_max, h=None, dt=None, clearance=None,
             u, v = grid.body(pts[None, :, 0], pts[None, :, 1], o, near[:, None])
             free[near] &= ~(grid.values(u, v, o, near[:, None]) > 0)
     # the goal itself, from the arrival on, outside the sets grown by the margin only
-    goal_grid = objective.safe_set.grid(sc.obstacles, ts, objective.margin)
-    o_all, t_all = np.arange(len(sc.obstacles))[:, None], np.arange(ts.size)[None]
-    gu, gv = goal_grid.body(goal[0], goal[1], o_all, t_all)
-    goal_free = ~np.any(goal_grid.values(gu, gv, o_all, t_all) > 0, axis=0)
-    goal_free_after = np.flip(np.logical_and.accumulate(np.flip(goal_free)))
+    goal_free_after = _goal_clear_from(objective, ts)
     r = int(np.floor(v_max * dt * (n - 1) / length + 1e-9)) if length > 0 else 0
     if r < 1 and length > 0:
         return None  # the step cannot move the robot one point: a finer time step is needed
@@ -514,7 +516,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 # the body frame; each filter keeps the row-major (obstacle, sample) order.
                 # The first two filters run on the candidates of :class:`_NearPairs` (every
                 # pair that can pass them): the same pairs come out, in the same order.
-                ci, cj = near(x, pts, T, n_move)
+                ci, cj = near(pts, T, n_move)
                 dxs = pos[cj, 0] - grid.xc[ci, cj]
                 keep = np.abs(dxs) < reach[ci, cj]
                 oi, tj, dxs = ci[keep], cj[keep], dxs[keep]
@@ -609,15 +611,15 @@ class _NearPairs:
         self.factors = path.derivative_factors()
         self.ref = None
 
-    def __call__(self, x, pts, T, n_move):
+    def __call__(self, pts, T, n_move):
         if self.ref is not None:
-            x_ref, pts_ref, T_ref, lip, n_cover, ci, cj = self.ref
+            pts_ref, T_ref, lip, n_cover, ci, cj = self.ref
             moved = float(np.max(np.hypot(*(pts - pts_ref).T)))
             moved += lip * abs(T - T_ref) / T_ref
             if moved * (1.0 + 1e-9) + 1e-12 < self.pad and n_move <= n_cover:
                 keep = cj < n_move
                 return ci[keep], cj[keep]
-        # Rebuild at x: the samples up to a little past the arrival, the later ones at the
+        # Rebuild here: the samples up to a little past the arrival, the later ones at the
         # goal as the path puts them.
         n_cover = int(min(self.t.size, np.searchsorted(self.t, T * (1.0 + NEAR_PAD),
                                                        side="left") + 1))
@@ -629,7 +631,7 @@ class _NearPairs:
         ci, cj = np.nonzero(near)
         diff = np.diff(pts, axis=0)
         lip = float(np.max(self.factors * np.hypot(diff[:, 0], diff[:, 1])))
-        self.ref = (x.copy(), pts.copy(), T, lip, n_cover, ci, cj)
+        self.ref = (pts.copy(), T, lip, n_cover, ci, cj)
         keep = cj < n_move
         return ci[keep], cj[keep]
 
