@@ -7,18 +7,20 @@ proves a path clear of every box on the whole interval ``[0, horizon]`` (the pat
 it cannot.
 
 Method: interval refinement with a Lipschitz bound.  For one obstacle the clearance
-``g(t) = max(|u| - a_rb, |v| - b_rb)`` (positive outside the box; ``(u, v)`` the robot in
-the box frame) satisfies ``|g'(t)| <= L`` with
+``g(t)`` (for the box ``max(|u| - a_rb, |v| - b_rb)``, positive outside; ``(u, v)`` the
+robot in the box frame) satisfies ``|g'(t)| <= L`` on an interval, with ``L`` from the safe
+set's :meth:`~ellipse_planner.safe_sets.SafeSet.lipschitz` (derived there once):
 
-    L = v_robot + v_centre + (R + sqrt(h^2 + k^2)) * omega,
+    L = v_robot + v_centre + (R + sqrt(h^2 + k^2)) omega
+        + sqrt(h_rate^2 + k_rate^2) + |a - b| theta_bound_rate,
 
-because ``u' = (p' - c') . e + (p - c) . e' theta'`` with ``|e'| = 1`` (so
-``|u'| <= |p' - c'| + |p - c| omega``), and ``a_rb = h|cos theta| + k|sin theta| + const``
-changes at most ``sqrt(h^2 + k^2) omega``. ``v_robot`` bounds the path's speed (the family's
-``speed_bound``; zero while waiting at the goal), ``v_centre`` and ``omega`` the obstacle's
-centre speed and rotation rate (``speed_bound()`` of its trajectories), and ``R`` bounds
-``|p - c|`` on the interval (its value at the midpoint plus the relative motion over the
-half-width).  So on an interval with midpoint ``t_m`` and half-width ``w``,
+where ``v_robot`` bounds the path's speed (the family's ``speed_bound``; zero while waiting
+at the goal), ``v_centre`` and ``omega`` the obstacle's centre speed and rotation rate
+(``speed_bound()`` of its trajectories), ``R`` bounds ``|p - c|`` on the interval (its value
+at the midpoint plus the relative motion over the half-width), ``h``, ``k`` are the largest
+uncertainty bounds on the interval, and the rates are the uncertainty model's
+(:mod:`ellipse_planner.uncertainty`; zero for the paper's constant bounds, which leaves the
+paper's ``L``).  So on an interval with midpoint ``t_m`` and half-width ``w``,
 ``g >= g(t_m) - L w``: if that is positive the interval is proved clear; if ``g(t_m) <= 0``
 the path is inside the box at ``t_m``; otherwise the interval is halved.  Only intervals
 near a box are refined.
@@ -26,12 +28,8 @@ near a box are refined.
 Safe sets (:mod:`ellipse_planner.safe_sets`): the clearance and the bound come from the
 set's ``clearance`` and ``lipschitz`` methods.  For ``"hull"`` and ``"exact"`` the
 clearance is minus the safe set's margin function, ``max_i (|n_i . (p - c)| - H_i)`` over
-the polygon's half-planes (and a min over the rotation pieces for ``"exact"``).  Each term
-has the same bound ``L``: ``n_i`` is a unit normal rotating with ``theta``, so
-``|d/dt n_i . (p - c)| <= |p' - c'| + |p - c| omega``, and ``H_i = const + h |cos(theta +
-alpha_i)| + k |sin(theta + alpha_i)|`` changes at most ``sqrt(h^2 + k^2) omega``; a max or
-min of functions with one Lipschitz constant keeps it.  So the refinement is the same, only
-``g`` changes.
+the polygon's half-planes (and a min over the rotation pieces for ``"exact"``); each term
+has the same bound ``L``, so the refinement is the same, only ``g`` changes.
 
 Work limit: every round evaluates the clearance once per open interval, and the count of
 evaluations never exceeds ``max_evaluations``: when a round has more open intervals than the
@@ -233,7 +231,8 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
             g[sel], dist = safe_set.clearance(obstacles[i], p[sel], mid[sel], margin)
             # |p - c| on the interval: its value at the midpoint plus the relative motion.
             radius = dist + v_rel[sel] * half[sel]
-            lip[sel] = safe_set.lipschitz(obstacles[i], v_rel[sel], radius)
+            lip[sel] = safe_set.lipschitz(obstacles[i], v_rel[sel], radius, mid[sel],
+                                          half[sel])
         evaluations += mid.size
         worst = min(worst, float(g.min()))
         bound = g - lip * half

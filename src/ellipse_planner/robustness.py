@@ -72,12 +72,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import check_count, check_rng, check_scenario, nonneg_number
+from .checks import check_count, check_rng, check_scenario, nonneg_number, real_array
 from .geometry import ellipse_signed_distance, in_uncertain_set
 from .paths import resolve_path, time_grid
 
 __all__ = ["CHUNK_ELEMENTS", "CURVE_TOLERANCE", "MAX_CURVES", "MAX_RUNS", "PERTURBATIONS",
-           "RobustnessResult", "nominal_scenario", "robustness", "samples_in_uncertain_set",
+           "RobustnessResult", "nominal_scenario", "perturbations", "robustness",
+           "samples_in_uncertain_set",
            "scaled_scenario"]
 
 PERTURBATIONS = ("constant", "iid", "smooth", "corners")
@@ -149,10 +150,11 @@ def nominal_scenario(scenario):
 
 
 def scaled_scenario(scenario, factor):
-    """Every obstacle's ``(h, k, theta_bound)`` multiplied by ``factor`` (>= 0)."""
+    """Every obstacle's uncertainty, ``(h, k, theta_bound)`` at every time, multiplied by
+    ``factor`` (>= 0; the model's :meth:`~ellipse_planner.uncertainty.Uncertainty.scaled`)."""
     if not (np.isfinite(factor) and factor >= 0):
         raise ValueError(f"factor must be >= 0 (got {factor!r})")
-    obs = tuple(replace(o, h=o.h * factor, k=o.k * factor, theta_bound=o.theta_bound * factor)
+    obs = tuple(replace(o, uncertainty=o.uncertainty.scaled(factor, factor))
                 for o in scenario.obstacles)
     return replace(scenario, obstacles=obs)
 
@@ -176,12 +178,13 @@ def _draw(rng, model, n_runs, n_obs):
 def _offsets(model, drawn, u, t, bounds, oi, ti):
     """Offsets ``(x_U, y_U, theta_U)`` at the (obstacle, sample) pairs ``(oi, ti)``
     (indices into the obstacles and into ``t``), shape ``(3, R, P)``, from a batch's draws
-    (:func:`_draw`) and, for "iid", its uniform draws ``u`` ``(3, R, O, T)``.
+    (:func:`_draw`) and, for "iid", its uniform draws ``u`` ``(3, R, O, T)``, scaled by the
+    bounds ``(h, k, theta_bound)`` of each obstacle at each sample, ``bounds`` ``(3, O, T)``.
 
     Each value comes from the same floating-point operations as when every (run, obstacle,
     sample) triple was evaluated, so the offsets at the pairs are the same numbers bit for
     bit; "smooth" evaluates its sinusoids only at the pairs."""
-    scale = bounds[:, None, oi]  # (3, 1, P)
+    scale = bounds[:, None, oi, ti]  # (3, 1, P)
     if model in ("constant", "corners"):
         return drawn[:, :, oi, 0] * scale
     if model == "iid":
@@ -217,9 +220,36 @@ def _pair_bounds(pos, nominal, a_min, a_max, rho):
     """Run-independent bounds ``(lower, upper)`` ``(O, T)`` on every admissible ellipse's
     signed distance at each (obstacle, sample): with ``r`` the distance from the robot to the
     nominal centre, it lies in ``[min(a, b) - r - rho, max(a, b) - r + rho]``, ``rho =
-    hypot(h, k)``."""
+    hypot(h, k)`` at that sample ``(O, T)``."""
     r = np.hypot(pos[:, 0] - nominal[:, 0], pos[:, 1] - nominal[:, 1])  # (O, T)
-    return (a_min - rho)[:, None] - r, (a_max + rho)[:, None] - r
+    return (a_min[:, None] - rho) - r, (a_max[:, None] + rho) - r
+
+
+def _uncertainty_bounds(obstacles, t):
+    """Every obstacle's ``(h, k, theta_bound)`` at the times ``t``: ``(3, O, T)``."""
+    return np.stack([np.stack(o.bounds(t)) for o in obstacles], axis=1)
+
+
+def perturbations(scenario, t, *, runs=1, perturbation="constant", rng=None):
+    """Admissible offsets ``(x_U, y_U, theta_U)`` drawn as :func:`robustness` draws them:
+    ``(3, runs, O, T)`` at the times ``t`` [s], each within its obstacle's bounds at that
+    time (for a growing model, scaled by the bounds at each time: a "constant" run holds the
+    same fraction of a bound that grows).  For showing and testing the models (module
+    docstring); it does not reproduce a particular study's draws."""
+    scenario = check_scenario(scenario)
+    runs = check_count("runs", runs, 1)
+    if not isinstance(perturbation, str) or perturbation not in PERTURBATIONS:
+        raise ValueError(f"perturbation must be one of {PERTURBATIONS} (got {perturbation!r})")
+    t = real_array("t", t).ravel()
+    obs = scenario.obstacles
+    rng = check_rng(rng)
+    drawn = _draw(rng, perturbation, runs, len(obs))
+    u = (rng.uniform(-1.0, 1.0, size=(3, runs, len(obs), t.size))
+         if perturbation == "iid" else None)
+    oi, ti = (g.ravel() for g in np.meshgrid(np.arange(len(obs)), np.arange(t.size),
+                                              indexing="ij"))
+    du = _offsets(perturbation, drawn, u, t, _uncertainty_bounds(obs, t), oi, ti)
+    return du.reshape(3, runs, len(obs), t.size)
 
 
 def _pairs(lower, upper, slack):
@@ -450,10 +480,9 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     # Batches of n_runs runs x all obstacles x t_step samples, within CHUNK_ELEMENTS.
     n_runs = int(min(_RUN_CHUNK, max(1, CHUNK_ELEMENTS // (n_obs * T))))
     t_step = T if n_obs * T <= CHUNK_ELEMENTS else max(1, CHUNK_ELEMENTS // n_obs)
-    bounds = np.array([[o.h, o.k, o.theta_bound] for o in obs]).T  # (3, O)
     a = np.array([o.a for o in obs])
     b = np.array([o.b for o in obs])
-    a_min, a_max, rho = np.minimum(a, b), np.maximum(a, b), np.hypot(bounds[0], bounds[1])
+    a_min, a_max = np.minimum(a, b), np.maximum(a, b)
     # A batch of one run (and every run sliced in time) is evaluated exactly throughout, and
     # so is every batch when exact curves are asked for (per sample, the pairs that can be
     # its maximum, then per run the centre-distance bounds: the exact study as it was).
@@ -461,17 +490,20 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
 
     def broad_phase(sl):
         """Nominal centres and rotations (O, 3, T), the round-off allowance, the pairs that
-        can be the maximum at their sample (:func:`_pairs`) and their bounds."""
+        can be the maximum at their sample (:func:`_pairs`), the uncertainty bounds
+        ``(h, k, theta_bound)`` (3, O, T) and the pairs' distance bounds."""
         nom = np.array([o.nominal(t[sl]) for o in obs])
+        unc = _uncertainty_bounds(obs, t[sl])
+        rho = np.hypot(unc[0], unc[1])  # (O, T)
         scale = np.abs(pos[sl]).max() + np.abs(nom[:, :2]).max() + a_max.max() + rho.max()
         slack = _ROUNDOFF * scale
         bounds_ = _pair_bounds(pos[sl], nom, a_min, a_max, rho)
-        return nom, slack, _pairs(*bounds_, slack), bounds_
+        return nom, slack, _pairs(*bounds_, slack), unc, bounds_
 
     if exact:
-        whole = broad_phase(slice(0, T))[:3] if t_step == T else None
+        whole = broad_phase(slice(0, T))[:4] if t_step == T else None
     else:  # t_step == T
-        nom, slack, pairs, pair_bounds = broad_phase(slice(0, T))
+        nom, slack, pairs, bounds, pair_bounds = broad_phase(slice(0, T))
         near_o, near_t, rest = _near_pairs(*pair_bounds, slack, tol)
         del pair_bounds
     maxima = np.empty(runs)
@@ -487,12 +519,12 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         for lo in range(0, T, t_step):
             sl = slice(lo, lo + t_step)
             if exact:
-                nom, slack, (oi, ti, starts) = (whole if whole is not None
-                                                else broad_phase(sl)[:3])
+                nom, slack, (oi, ti, starts), bounds = (whole if whole is not None
+                                                        else broad_phase(sl)[:4])
             u = (rng.uniform(-1.0, 1.0, size=(3, R, n_obs, t[sl].size))
                  if perturbation == "iid" else None)  # the draws as they always were
             if exact:
-                du = _offsets(perturbation, drawn, u, t[sl], bounds, oi, ti)
+                du = _offsets(perturbation, drawn, u, t[sl], bounds, oi, ti)  # sliced bounds
                 f[:, sl] = _exact_curves(pos[sl], nom, du, oi, ti, starts, a, b, slack)
             else:
                 du = _offsets(perturbation, drawn, u, t, bounds, near_o, near_t)
@@ -547,9 +579,19 @@ def samples_in_uncertain_set(scenario, x, *, dt=0.01, path=None):
     hit = np.zeros(t.size, dtype=bool)
     for o in scenario.obstacles:
         xc, yc, th = o.nominal(t)
+        h, k, tb = o.bounds(t)
         dx, dy = pos[:, 0] - xc, pos[:, 1] - yc
-        near = np.flatnonzero(np.hypot(dx, dy) <= max(o.a, o.b) + np.hypot(o.h, o.k))
-        if near.size:
+        near = np.flatnonzero(np.hypot(dx, dy) <= max(o.a, o.b) + np.hypot(h, k))
+        if not near.size:
+            continue
+        if o.uncertainty.constant:
             hit[near] |= in_uncertain_set(dx[near], dy[near], o.a, o.b, th[near], o.h, o.k,
                                           o.theta_bound)
+            continue
+        # bounds that change with time: the samples that share their bounds at once
+        triples, group = np.unique(np.stack([h[near], k[near], tb[near]], axis=1), axis=0,
+                                   return_inverse=True)
+        for g, (hg, kg, tg) in enumerate(triples):
+            sel = near[group.ravel() == g]
+            hit[sel] |= in_uncertain_set(dx[sel], dy[sel], o.a, o.b, th[sel], hg, kg, tg)
     return int(hit.sum())

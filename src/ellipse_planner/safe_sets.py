@@ -54,13 +54,10 @@ Margin function (the obstacle function's convention: positive inside, in length 
     hull:  min(box, min_i (H_i - |n_i . (p - c)|))
     exact: min(hull, max_j min_i (H_ij - |n_i . (p - c)|))
 
-Lipschitz bound in time (for :func:`~ellipse_planner.certify.certify`): each term
-``|n_i(t) . (p - c)| - H_i(t)`` has derivative at most
-``|p' - c'| + omega |p - c| + sqrt(h^2 + k^2) omega``, because ``n_i`` is a unit vector
-rotating at the rate ``theta' <= omega`` (``|n_i'| <= omega``), the ellipse part of ``H_i``
-does not depend on time, and ``h |cos x| + k |sin x|`` is Lipschitz in ``x`` with constant
-``sqrt(h^2 + k^2)``.  A max or min of functions with one Lipschitz constant has that
-constant, so every safe set's clearance obeys the box's bound ``L``.
+Lipschitz bound in time (for :func:`~ellipse_planner.certify.certify`): every set's
+clearance changes at most as fast as :meth:`SafeSet.lipschitz` says, with terms for the
+obstacle's motion and rotation and for uncertainty bounds that change with time; the
+derivation is in that method's docstring, once.
 
 One interface, one registry
 ---------------------------
@@ -128,6 +125,19 @@ def _supports(a, b, theta, h, k, alpha, lo, hi):
     theta = np.asarray(theta, dtype=float)
     beta = theta.reshape(theta.shape + (1,) * alpha.ndim) + alpha
     return ell + h * np.abs(np.cos(beta)) + k * np.abs(np.sin(beta))
+
+
+def _bounds(obstacle, t, n_axes, n_axes_angle=None):
+    """An obstacle's ``(h, k, theta_bound)`` for :func:`_supports`: three floats when its
+    uncertainty is constant (the paper's case, the same bits as ever), else arrays shaped
+    ``t.shape + (1,) * n_axes`` (``n_axes_angle`` for ``theta_bound``, default the same) that
+    broadcast against that many trailing table axes."""
+    if obstacle.uncertainty.constant:
+        return obstacle.h, obstacle.k, obstacle.theta_bound
+    n_axes_angle = n_axes if n_axes_angle is None else n_axes_angle
+    return tuple(np.reshape(v, np.shape(t) + (1,) * n)
+                 for v, n in zip(obstacle.bounds(t), (n_axes, n_axes, n_axes_angle),
+                                 strict=True))
 
 
 def _slab_penalty(support, cos, sin, u, v):
@@ -283,16 +293,57 @@ class SafeSet:
         u, v = grid.body(p[:, 0], p[:, 1], 0, idx)
         return -grid.values(u, v, 0, idx), np.hypot(p[:, 0] - grid.xc[0], p[:, 1] - grid.yc[0])
 
-    def lipschitz(self, obstacle, v_rel, radius):
-        """Bound on ``|d clearance / dt|`` given the relative speed ``v_rel`` [length/s] and a
-        bound ``radius`` on the distance to the nominal centre [length].
+    def lipschitz(self, obstacle, v_rel, radius, t=None, half=0.0):
+        """Bound ``L`` on ``|d clearance / dt|`` near the times ``t`` [s], given the relative
+        speed ``v_rel`` [length/s] and a bound ``radius`` on the distance to the nominal
+        centre [length], valid on the intervals ``[t - half, t + half]`` (arrays broadcast).
 
-        ``v_rel + (radius + sqrt(h^2 + k^2)) omega`` (:mod:`ellipse_planner.certify`): valid
-        for every set whose clearance is a max or min of terms ``|n . (p - c)| - H`` with
-        unit normals ``n`` rotating with the obstacle and supports ``H`` that change at most
-        ``sqrt(h^2 + k^2) omega``.  A set built otherwise must override it.
+        The derivation (written here once; :mod:`ellipse_planner.certify` relies on it)
+        -------------------------------------------------------------------------------
+        Every registered set's clearance is a max or min of terms
+        ``|n_i . (p - c)| - H_i(t)``: unit normals ``n_i`` that rotate with the nominal
+        ellipse, at the body angles ``alpha_i``, and the supports
+
+            H_i(t) = E_i(Theta(t)) + h(t) |cos(theta(t) + alpha_i)| + k(t) |sin(theta(t) + alpha_i)|
+
+        with ``E_i`` the maximum of ``g(s) = sqrt(a^2 cos^2 s + b^2 sin^2 s)`` over an
+        interval whose ends move with the rotation bound ``Theta(t)`` (the box: ``alpha = 0,
+        pi/2`` and ``[-Theta, Theta]``; the exact set's pieces: ends ``-Theta + 2 Theta j / J``).
+        A max or min of functions with one Lipschitz constant has that constant, so one term
+        is enough:
+
+        * ``|d/dt n_i . (p - c)| <= |p' - c'| + |p - c| |n_i'| <= v_rel + radius * omega``,
+          since ``|n_i'| = |theta'| <= omega`` (the rotation's ``speed_bound()``);
+        * through ``theta``: ``h |cos x| + k |sin x|`` is Lipschitz in ``x`` with constant
+          ``sqrt(h^2 + k^2)``, so at most ``sqrt(h^2 + k^2) omega``, with ``h``, ``k`` the
+          largest on the interval: at most ``h(t) + h_rate half``, likewise ``k``;
+        * through ``h(t)``, ``k(t)``: ``|h'| |cos| + |k'| |sin| <= sqrt(h_rate^2 + k_rate^2)``
+          (the model's :meth:`~ellipse_planner.uncertainty.Uncertainty.rates`);
+        * through ``Theta(t)``: an interval's ends move at most ``theta_bound_rate``, and a
+          maximum of ``g`` over an interval changes at most ``max |g'|`` times that, with
+          ``|g'(s)| = |b^2 - a^2| |sin s cos s| / g(s) <= |a - b|`` (attained at
+          ``cos^2 s = b / (a + b)``), so at most ``|a - b| theta_bound_rate`` (below the
+          ``max(a, b) theta_bound_rate`` one might first write).
+
+        So ``L = v_rel + (radius + sqrt(hbar^2 + kbar^2)) omega + sqrt(h_rate^2 + k_rate^2)
+        + |a - b| theta_bound_rate``.  With constant uncertainty the last two terms vanish and
+        ``hbar, kbar = h, k``: the paper's bound, computed as it always was (the same bits).
+        A set built otherwise must override this method.
+
+        ``t`` may be omitted only for constant uncertainty.
         """
-        return v_rel + (radius + np.hypot(obstacle.h, obstacle.k)) * obstacle.theta.speed_bound()
+        omega = obstacle.theta.speed_bound()
+        u = obstacle.uncertainty
+        if u.constant:
+            return v_rel + (radius + np.hypot(obstacle.h, obstacle.k)) * omega
+        if t is None:
+            raise ValueError(f"lipschitz: obstacle {obstacle.name!r}'s uncertainty changes "
+                             f"with time, so the times t are needed")
+        h_rate, k_rate, tb_rate = u.rates()
+        h, k, _ = u.bounds(t)
+        hk = np.hypot(h + h_rate * half, k + k_rate * half)
+        return (v_rel + (radius + hk) * omega + np.hypot(h_rate, k_rate)
+                + abs(obstacle.a - obstacle.b) * tb_rate)
 
     def radius(self, psi, a, b, theta, h, k, theta_bound):
         """Radial function: distance from the nominal centre to the boundary in world
@@ -357,8 +408,8 @@ class HullSet(BoxSet):
         grid.tables["cos_hull"], grid.tables["sin_hull"] = np.cos(al), np.sin(al)
         supports = np.empty(grid.theta.shape + al.shape)  # (O, T, D)
         for i, ob in enumerate(obstacles):
-            supports[i] = _supports(ob.a, ob.b, grid.theta[i], ob.h, ob.k, al,
-                                    -ob.theta_bound, ob.theta_bound)
+            h, k, tb = _bounds(ob, grid.t, 1)
+            supports[i] = _supports(ob.a, ob.b, grid.theta[i], h, k, al, -tb, tb)
         grid.tables["supports_hull"] = supports + grid.margin
 
     def _hull_slack(self, grid, u, v, o, ti):
@@ -411,9 +462,10 @@ class ExactSet(HullSet):
         grid.tables["cos_exact"], grid.tables["sin_exact"] = np.cos(al), np.sin(al)
         supports = np.empty(grid.theta.shape + (self.n_rotations, al.size))  # (O, T, J, K/2)
         for i, ob in enumerate(obstacles):
-            edges = np.linspace(-ob.theta_bound, ob.theta_bound, self.n_rotations + 1)
-            supports[i] = _supports(ob.a, ob.b, grid.theta[i], ob.h, ob.k, al[None, :],
-                                    edges[:-1, None], edges[1:, None])
+            h, k, tb = _bounds(ob, grid.t, 2, 0)
+            edges = np.linspace(-tb, tb, self.n_rotations + 1, axis=-1)  # (..., J + 1)
+            supports[i] = _supports(ob.a, ob.b, grid.theta[i], h, k, al[None, :],
+                                    edges[..., :-1, None], edges[..., 1:, None])
         grid.tables["supports_exact"] = supports + grid.margin
 
     def _pieces(self, grid, u, v, o, ti):

@@ -105,6 +105,7 @@ import numpy as np
 
 from .checks import MAX_MAGNITUDE, nonneg
 from .geometry import uncertain_box
+from .uncertainty import Bounded, Uncertainty, uncertainty_from_dict
 from .uncertainty import exact_degrees as _exact_degrees
 
 __all__ = [
@@ -201,9 +202,15 @@ class Table:
         return float(np.max(np.abs(np.diff(self._v)) / np.diff(self._t)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Obstacle:
     """An elliptical obstacle moving along a nominal trajectory with bounded uncertainty.
+
+    ``Obstacle(name, a, b, x, y, theta, h=0, k=0, theta_bound=0)`` is the paper's obstacle
+    (§3): constant bounds, a :class:`~ellipse_planner.uncertainty.Bounded` model.  Give
+    ``uncertainty=`` instead for bounds that change with time (any
+    :class:`~ellipse_planner.uncertainty.Uncertainty`, e.g. ``Growing``); scalars given with a
+    ``Bounded`` model replace its fields (so ``dataclasses.replace(o, h=...)`` works).
 
     Attributes
     ----------
@@ -212,8 +219,13 @@ class Obstacle:
         Semi-axes [length], ``a`` along the ellipse's own x-axis.
     x, y, theta : Sinusoid or Table
         Nominal centre [length] and rotation [rad] as functions of time [s].
+    uncertainty : Uncertainty
+        The bounds on the centre offset (world x, y) [length] and the rotation offset [rad]
+        at every time: :meth:`bounds` reads it.
     h, k, theta_bound : float
-        Bounds on the centre offset (world x, y) [length] and the rotation offset [rad].
+        (Properties.)  The constant bounds of a model whose bounds never change; reading them
+        on a model that changes with time raises ValueError, so that no consumer silently
+        takes one number for a bound that grows.
     """
 
     name: str
@@ -222,22 +234,70 @@ class Obstacle:
     x: Sinusoid | Table
     y: Sinusoid | Table
     theta: Sinusoid | Table
-    h: float = 0.0
-    k: float = 0.0
-    theta_bound: float = 0.0
+    uncertainty: Uncertainty
 
-    def __post_init__(self):
-        for attr in ("a", "b", "h", "k", "theta_bound"):
-            _bounded(f"{self.name}.{attr}", getattr(self, attr))
+    def __init__(self, name, a, b, x, y, theta, h=None, k=None, theta_bound=None,
+                 uncertainty=None):
+        scalars = {f: v for f, v in (("h", h), ("k", k), ("theta_bound", theta_bound))
+                   if v is not None}
+        for attr, value in scalars.items():
+            _bounded(f"{name}.{attr}", value)
+        if uncertainty is None:
+            uncertainty = Bounded(**scalars)
+        elif not isinstance(uncertainty, Uncertainty):
+            raise TypeError(f"{name}.uncertainty must be an Uncertainty model (got "
+                            f"{type(uncertainty).__name__})")
+        elif scalars:
+            if not isinstance(uncertainty, Bounded):
+                raise ValueError(f"{name}: its uncertainty is a {uncertainty.name!r} model; "
+                                 f"change its bounds through the model, not with "
+                                 f"{', '.join(scalars)}")
+            uncertainty = replace(uncertainty, **scalars)
+        for attr, value in (("name", name), ("a", a), ("b", b), ("x", x), ("y", y),
+                            ("theta", theta), ("uncertainty", uncertainty)):
+            object.__setattr__(self, attr, value)
+        for attr in ("a", "b"):
+            _bounded(f"{name}.{attr}", getattr(self, attr))
+
+    def _constant(self, attr):
+        u = self.uncertainty
+        if not u.constant:
+            raise ValueError(f"obstacle {self.name!r}: its {u.name!r} uncertainty changes with "
+                             f"time, so it has no single {attr}; use obstacle.bounds(t)")
+        return float(dict(zip(("h", "k", "theta_bound"), u.bounds(0.0), strict=True))[attr])
+
+    @property
+    def h(self):
+        """Constant bound on the centre offset along world x [length] (class docstring)."""
+        return self._constant("h")
+
+    @property
+    def k(self):
+        """Constant bound on the centre offset along world y [length] (class docstring)."""
+        return self._constant("k")
+
+    @property
+    def theta_bound(self):
+        """Constant bound on the rotation offset [rad] (class docstring)."""
+        return self._constant("theta_bound")
 
     def nominal(self, t):
         """Nominal centre and rotation at times ``t``: three arrays shaped like ``t``."""
         return self.x(t), self.y(t), self.theta(t)
 
+    def bounds(self, t):
+        """``(h, k, theta_bound)`` at times ``t`` [s]: three arrays shaped like ``t``."""
+        return self.uncertainty.bounds(t)
+
     def box(self, t):
-        """The paper's bounding box at times ``t`` (§3.1): ``(xc, yc, theta, a_rb, b_rb)``."""
+        """The paper's bounding box at times ``t`` (§3.1): ``(xc, yc, theta, a_rb, b_rb)``,
+        with the uncertainty bounds at those times."""
         xc, yc, th = self.nominal(t)
-        a_rb, b_rb = uncertain_box(self.a, self.b, th, self.h, self.k, self.theta_bound)
+        if self.uncertainty.constant:
+            h, k, tb = self.h, self.k, self.theta_bound
+        else:
+            h, k, tb = self.bounds(np.asarray(t, dtype=float))
+        a_rb, b_rb = uncertain_box(self.a, self.b, th, h, k, tb)
         return xc, yc, th, np.asarray(a_rb), np.asarray(b_rb)
 
 

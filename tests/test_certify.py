@@ -1,0 +1,137 @@
+"""Continuous-time certificates against uncertainty that changes with time (issue 20).
+
+The paper's bounds are constant; a growing or tabulated model moves the safe set's
+boundary by itself, which :meth:`SafeSet.lipschitz` must bound, or a path that enters the
+set between two refinement midpoints is "proved" clear.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ellipse_planner import certify
+from ellipse_planner.geometry import uncertain_box
+from ellipse_planner.paths import BSplinePath
+from ellipse_planner.safe_sets import safe_set_value
+from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
+from ellipse_planner.uncertainty import Bounded, Growing, Tabulated
+
+# A straight B-spline to the goal at 5 s, then a wait there until the horizon (10 s).
+PATH = BSplinePath(4, 5, t_goal=5.0)
+X_LINE = np.r_[np.linspace(0, 1, 5)[1:-1], np.linspace(0, 1, 5)[1:-1]]
+SIGMA = 0.08 / 9.99  # h(t) = SIGMA t: the box reaches the goal at t = 9.99 s
+
+
+def _goal_scene(uncertainty):
+    """A still disc of radius 0.02 centred 0.1 right of the goal, its centre bound from the
+    model (the issue's case: h(t) = sigma t)."""
+    o = Obstacle("G", 0.02, 0.02, Sinusoid(1.1), Sinusoid(1.0), Sinusoid(0.0),
+                 uncertainty=uncertainty)
+    return Scenario(obstacles=(o,), domain=(0.0, 1.2, 0.0, 1.2))
+
+
+@dataclasses.dataclass(frozen=True)
+class _NoRates(Growing):
+    """A growing model that claims its bounds never change: the bound certify used to have."""
+
+    name = "growing-without-rates"
+
+    def rates(self):
+        return 0.0, 0.0, 0.0
+
+    @property
+    def constant(self):
+        return False
+
+
+@pytest.mark.parametrize("safe_set", ["box", "hull", "exact"])
+def test_growing_bound_refuses_the_false_certificate(safe_set):
+    sc = _goal_scene(Growing(h_rate=SIGMA))
+    t = np.arange(9.98, 10.0 + 5e-6, 1e-5)
+    a_rb = uncertain_box(0.02, 0.02, 0.0, SIGMA * t, 0.0, 0.0)[0]
+    inside = 1.1 - a_rb < 1.0  # the robot waits at (1, 1)
+    assert inside.any() and not inside[t < 9.989].any()  # inside only from 9.99 s
+    c = certify(sc, X_LINE, path=PATH, safe_set=safe_set)
+    assert not c.certified and c.reason == "collision"
+    assert 9.989 < c.t_fail < 9.9901
+    # The same bounds without the rate term give the issue's false certificate: this test
+    # fails if the Lipschitz bound loses the rates.
+    fake = certify(_goal_scene(_NoRates(h_rate=SIGMA)), X_LINE, path=PATH, safe_set=safe_set)
+    assert fake.certified
+
+
+def test_zero_rates_are_the_papers_bound_bit_for_bit():
+    bounded = _goal_scene(Bounded(h=0.03, k=0.01, theta_bound=0.2))
+    growing = _goal_scene(Growing(h=0.03, k=0.01, theta_bound=0.2))
+    for s in ("box", "hull", "exact"):
+        assert certify(bounded, X_LINE, path=PATH, safe_set=s) == certify(
+            growing, X_LINE, path=PATH, safe_set=s)
+
+
+@st.composite
+def _model(draw):
+    if draw(st.booleans()):
+        return Growing(h=draw(st.floats(0.0, 0.03)), k=draw(st.floats(0.0, 0.03)),
+                       theta_bound=draw(st.floats(0.0, 0.5)),
+                       h_rate=draw(st.floats(0.0, 0.05)), k_rate=draw(st.floats(0.0, 0.05)),
+                       theta_bound_rate=draw(st.floats(0.0, 1.0)),
+                       t_ref=draw(st.floats(0.0, 2.0)))
+    n = draw(st.integers(2, 5))
+    t = np.cumsum(draw(st.lists(st.floats(0.1, 1.5), min_size=n, max_size=n)))
+    vals = st.lists(st.floats(0.0, 0.06), min_size=n, max_size=n)
+    return Tabulated(t=tuple(t - t[0]), h=tuple(draw(vals)), k=tuple(draw(vals)),
+                     theta_bound=tuple(5 * v for v in draw(vals)))
+
+
+@st.composite
+def _case(draw):
+    """Obstacles placed on or near a random cubic path at random times, so that about half
+    the paths touch a set: a certificate that is wrong shows up."""
+    t_goal = draw(st.floats(0.8, 2.0))
+    path = BSplinePath(4, 5, t_goal=t_goal)
+    x = np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6)))
+    obstacles = []
+    for i in range(draw(st.integers(1, 3))):
+        tc = draw(st.floats(0.0, t_goal))
+        cx, cy = path.positions(x[None], np.array([tc]))[0, 0]
+        off = draw(st.floats(0.02, 0.15))
+        ang = draw(st.floats(0.0, 2 * np.pi))
+        obstacles.append(Obstacle(
+            f"O{i}", draw(st.floats(0.005, 0.05)), draw(st.floats(0.005, 0.05)),
+            Sinusoid(cx + off * np.cos(ang), ((draw(st.floats(0.0, 0.05)), 1.3, 0.0),)),
+            Sinusoid(cy + off * np.sin(ang), ((draw(st.floats(0.0, 0.05)), 0.7, 1.0),)),
+            Sinusoid(draw(st.floats(0.0, 3.0)), ((draw(st.floats(0.0, 1.0)), 2.0, 0.0),)),
+            uncertainty=draw(_model())))
+    horizon = t_goal + draw(st.floats(0.0, 1.0))
+    if draw(st.booleans()):
+        # the failure the rates prevent: a set that grows into the robot waiting at the goal
+        # shortly before the horizon, between two refinement midpoints
+        r, gap = draw(st.floats(0.005, 0.05)), draw(st.floats(0.01, 0.1))
+        horizon = max(horizon, t_goal + 0.2)
+        # inside for the last 0.01 %-0.7 % of the wait: less than one of certify's first
+        # intervals, so no first midpoint need be inside
+        t_touch = horizon - draw(st.floats(1e-4, 7e-3)) * (horizon - t_goal)
+        obstacles.append(Obstacle("W", r, r, Sinusoid(1.0 + r + gap), Sinusoid(1.0),
+                                  Sinusoid(0.0),
+                                  uncertainty=Growing(h_rate=gap / max(t_touch, 1e-3))))
+    sc = Scenario(obstacles=tuple(obstacles), domain=(-1.0, 2.0, -1.0, 2.0), horizon=horizon)
+    return sc, path, x, draw(st.sampled_from(["box", "hull", "exact"]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(_case())
+def test_no_certified_path_has_a_sample_inside_a_changing_set(case):
+    sc, path, x, safe_set = case
+    c = certify(sc, x, path=path, safe_set=safe_set)
+    if not c.certified:
+        return
+    t = np.arange(0.0, sc.horizon, 1e-5)
+    p = path.positions(x[None], t)[0]
+    for o in sc.obstacles:
+        # the oracle: the set's margin function with each time's own bounds
+        assert (safe_set_value(o, p[:, 0], p[:, 1], t, safe_set) <= 0).all(), o.name
