@@ -1,6 +1,7 @@
 """Scenario files, trajectories and the paper's scenario (ellipse_planner.scenario)."""
 
 import re
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,9 @@ from ellipse_planner.scenario import (
     load_scenario,
     paper_scenario,
     scenario_from_dict,
+    scenario_to_toml,
 )
+from ellipse_planner.uncertainty import Bounded, Growing, Tabulated
 
 PAPER_TOML = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
 TIMES = np.linspace(-3.0, 13.0, 4001)  # [s], beyond the horizon on both sides
@@ -107,11 +110,14 @@ def test_docstring_example_is_a_valid_file(tmp_path):
     block = doc.split("obstacle of each kind::\n\n", 1)[1].split("\nThe rules:", 1)[0]
     text = "\n".join(line[4:] for line in block.splitlines())
     sc = load_scenario(_write(tmp_path, text, "doc.toml"))
-    e3, r1 = sc.obstacles
+    e3, r1, p1 = sc.obstacles
     assert e3 == paper_scenario().obstacles[2]
     assert isinstance(r1.x, Table) and r1.h == 0.0 and r1.k == 0.02
     np.testing.assert_allclose(r1.theta(np.array([0.0, 2.5, 10.0])), [0.0, np.pi / 4, np.pi])
-    assert sc.meta["name"] == "two obstacles"
+    assert p1.uncertainty == Growing(h=0.01, k=0.01, theta_bound=float(np.deg2rad(5.0)),
+                                     h_rate=0.004, k_rate=0.004,
+                                     theta_bound_rate=float(np.deg2rad(2.0)), h_max=0.05)
+    assert sc.meta["name"] == "three obstacles"
 
 
 @pytest.mark.parametrize(
@@ -450,3 +456,116 @@ def test_get_scenario_rejects_bad_overrides(name):
         get_scenario("paper", **{name: -0.1})
     with pytest.raises(ValueError, match=f"^{name} must not be NaN"):
         get_scenario("paper", **{name: float("nan")})
+
+
+# --- uncertainty models in files (issue 20) -------------------------------------------------
+
+GROWING_DEFAULT = HEAD.replace("""[uncertainty]
+h = 0.02""", """[uncertainty]
+model = "growing"
+h_rate = 0.01
+t_ref = 2.0
+h = 0.02""")
+
+
+def test_growing_default_and_the_obstacles_own_keys_over_it(tmp_path):
+    sc = load_scenario(_write(tmp_path, GROWING_DEFAULT + SINE + SAMPLED.replace(
+        'b = 0.03\n', 'b = 0.03\nh = 0.005\n')))
+    s_, r = sc.obstacles
+    tb = float(np.deg2rad(10.0))
+    assert s_.uncertainty == Growing(h=0.02, k=0.02, theta_bound=tb, h_rate=0.01, t_ref=2.0)
+    assert r.uncertainty == Growing(h=0.005, k=0.02, theta_bound=tb, h_rate=0.01, t_ref=2.0)
+    h, k, _ = s_.bounds(np.array([0.0, 2.0, 7.0]))
+    np.testing.assert_allclose(h, [0.02, 0.02, 0.07])
+    with pytest.raises(ValueError, match="changes with time.*bounds"):
+        s_.h  # noqa: B018 (no single number stands for a bound that grows)
+
+
+def test_obstacle_uncertainty_table_and_its_merging(tmp_path):
+    own = SAMPLED + """[obstacle.uncertainty]
+model = "table"
+t = [0.0, 10.0]
+h = [0.0, 0.1]
+k = [0.01, 0.01]
+theta_bound_deg = [0.0, 30.0]
+"""
+    sc = load_scenario(_write(tmp_path, HEAD + SINE + own))
+    assert sc.obstacles[0].uncertainty == Bounded(0.02, 0.02, float(np.deg2rad(10.0)))
+    assert sc.obstacles[1].uncertainty == Tabulated(
+        t=(0.0, 10.0), h=(0.0, 0.1), k=(0.01, 0.01), theta_bound=(0.0, float(np.deg2rad(30))))
+    # keys left out of the obstacle's table come from [uncertainty] of the same model
+    partial = SAMPLED + '[obstacle.uncertainty]\nmodel = "growing"\nk = 0.0\n'
+    sc = load_scenario(_write(tmp_path, GROWING_DEFAULT + partial))
+    assert sc.obstacles[0].uncertainty == Growing(
+        h=0.02, k=0.0, theta_bound=float(np.deg2rad(10.0)), h_rate=0.01, t_ref=2.0)
+
+
+@pytest.mark.parametrize(("tail", "match"), [
+    ('[obstacle.uncertainty]\nmodel = "gaussian"\n',
+     r"obstacle\[0\]\.uncertainty\.model: must be one of 'bounded', 'growing', 'table'"),
+    ('[obstacle.uncertainty]\nmodel = "growing"\nh_rat = 1.0\n',
+     r"obstacle\[0\]\.uncertainty\.h_rat: unknown key"),
+    ('[obstacle.uncertainty]\nmodel = "growing"\nh = 0.1\nk = 0.1\n',
+     r"obstacle\[0\]\.uncertainty\.theta_bound_deg: missing"),
+    ('[obstacle.uncertainty]\nmodel = "growing"\nh = 0.1\nk = 0.1\ntheta_bound_deg = 1.0\n'
+     'h_rate = -1.0\n', r"obstacle\[0\]\.uncertainty\.h_rate: must be >= 0"),
+    ('[obstacle.uncertainty]\nmodel = "table"\nt = [0.0, 1.0]\nh = [0.0]\nk = [0.0, 0.0]\n'
+     'theta_bound_deg = [0.0, 0.0]\n', r"obstacle\[0\]\.uncertainty: h must have one value per"),
+    ('[obstacle.uncertainty]\nmodel = "table"\nt = [1.0, 0.0]\nh = [0.0, 0.0]\n'
+     'k = [0.0, 0.0]\ntheta_bound_deg = [0.0, 0.0]\n', r"uncertainty: t must increase"),
+    ('[obstacle.uncertainty]\nmodel = "growing"\nh = 0.1\nk = 0.1\ntheta_bound_deg = 1.0\n'
+     'h_max = 0.05\n', r"h_max = 0.05 is below"),
+])
+def test_bad_uncertainty_tables_name_the_key(tmp_path, tail, match):
+    text = HEAD.split("[uncertainty]")[0] + SAMPLED + tail
+    with pytest.raises(ScenarioError, match=match):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_own_keys_and_own_table_are_refused_together(tmp_path):
+    text = HEAD + SAMPLED.replace("b = 0.03\n", "b = 0.03\nh = 0.1\n") + (
+        '[obstacle.uncertainty]\nh = 0.1\nk = 0.1\ntheta_bound_deg = 1.0\n')
+    with pytest.raises(ScenarioError, match=r"obstacle\[0\]\.h: give h, k and theta_bound_deg"):
+        load_scenario(_write(tmp_path, text))
+
+
+@st.composite
+def _any_model(draw):
+    kind = draw(st.sampled_from(["bounded", "growing", "table"]))
+    num = st.floats(0.0, 0.1)
+    if kind == "bounded":
+        return Bounded(draw(num), draw(num), draw(st.floats(0.0, 3.0)))
+    if kind == "growing":
+        h = draw(num)
+        return Growing(h=h, k=draw(num), theta_bound=draw(st.floats(0.0, 1.0)),
+                       h_rate=draw(num), k_rate=draw(num), theta_bound_rate=draw(num),
+                       t_ref=draw(st.floats(-1.0, 5.0)),
+                       h_max=draw(st.none() | st.floats(h, 1.0)))
+    n = draw(st.integers(1, 4))
+    col = st.lists(num, min_size=n, max_size=n)
+    return Tabulated(t=tuple(np.cumsum(draw(st.lists(st.floats(0.5, 2.0), min_size=n,
+                                                       max_size=n)))),
+                     h=tuple(draw(col)), k=tuple(draw(col)), theta_bound=tuple(draw(col)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(_any_model(), min_size=1, max_size=4), st.booleans())
+def test_scenario_to_toml_round_trips_every_model(models, shared):
+    """Shared models go to [uncertainty], differing ones to each obstacle (bounded ones as
+    the obstacle's own keys, the others as [obstacle.uncertainty]); angles read back within
+    an ulp of the radians, so the text is a fixed point from the first reading on."""
+    base = paper_scenario().obstacles[0]
+    if shared:
+        models = models[:1] * len(models)
+    sc = Scenario(obstacles=tuple(Obstacle(f"O{i}", base.a, base.b, base.x, base.y, base.theta,
+                                           uncertainty=m) for i, m in enumerate(models)))
+    text = scenario_to_toml(sc)
+    back = scenario_from_dict(tomllib.loads(text))
+    for o, b in zip(sc.obstacles, back.obstacles, strict=True):
+        assert type(b.uncertainty) is type(o.uncertainty)
+        t = np.linspace(-1.0, 12.0, 27)
+        for x, y in zip(o.bounds(t), b.bounds(t), strict=True):
+            np.testing.assert_allclose(y, x, rtol=1e-15, atol=0)
+    assert scenario_to_toml(back) == scenario_to_toml(
+        scenario_from_dict(tomllib.loads(scenario_to_toml(back))))
+    assert ("[uncertainty]" in text) == (len(set(models)) == 1)

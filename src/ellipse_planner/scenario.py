@@ -24,7 +24,7 @@ are in the domain's unit, times in [s], angles in [rad] except under keys ending
 which are degrees; the objects built from a file always hold radians.  An example with one
 obstacle of each kind::
 
-    name = "two obstacles"          # optional, copied to Scenario.meta
+    name = "three obstacles"        # optional, copied to Scenario.meta
     description = "a short note"    # optional, copied to Scenario.meta
     horizon = 10.0                  # t_expt [s], > 0
     start = [0.0, 0.0]              # [length], inside the domain (boundary included)
@@ -60,6 +60,24 @@ obstacle of each kind::
     y = [0.9, 0.5, 0.1]
     theta_deg = [0.0, 90.0, 180.0]  # or theta = [...] in [rad]
 
+    [[obstacle]]                    # a prediction: uncertainty that grows with time
+    name = "P1"
+    a = 0.03
+    b = 0.02
+    x = 0.5
+    y = { c0 = 0.5, terms = [ { A = 0.1, omega = 0.5 } ] }
+    theta = 0.0
+    [obstacle.uncertainty]          # this obstacle's own model, instead of h, k, ... above
+    model = "growing"               # "bounded" (the default), "growing" or "table"
+    h = 0.01                        # the bounds at t_ref [length], [length], [deg]
+    k = 0.01
+    theta_bound_deg = 5.0
+    h_rate = 0.004                  # growth after t_ref [length/s] (default 0)
+    k_rate = 0.004
+    theta_bound_rate_deg = 2.0      # [deg/s] (default 0)
+    t_ref = 0.0                     # [s] (default 0)
+    h_max = 0.05                    # optional caps: h_max, k_max, theta_bound_max_deg
+
 The rules:
 
 * Top level: ``domain``, ``start``, ``goal`` and ``horizon`` are required; ``name``,
@@ -75,8 +93,23 @@ The rules:
   to the last bit, so the paper's offsets are exact.
 * ``samples`` has ``t``, ``x``, ``y`` and one of ``theta`` [rad] or ``theta_deg`` [deg], all
   of the same length; see :class:`Table` for the interpolation.
-* ``h``, ``k`` and ``theta_bound_deg`` (all >= 0) come from the obstacle, else from
-  ``[uncertainty]``; one given in neither place is an error (write 0 for none).
+* Uncertainty (:mod:`ellipse_planner.uncertainty`): ``[uncertainty]`` is the default
+  model of every obstacle, ``[obstacle.uncertainty]`` an obstacle's own.  Each takes
+  ``model = "bounded" | "growing" | "table"``; a table without ``model`` is ``"bounded"``, so
+  files without models read as they always have.  The keys (>= 0, except ``t_ref``):
+
+  - ``bounded``: ``h``, ``k`` [length], ``theta_bound_deg`` [deg], the paper's constants;
+  - ``growing``: ``h``, ``k``, ``theta_bound_deg`` (the values at ``t_ref``), ``h_rate``,
+    ``k_rate`` [length/s], ``theta_bound_rate_deg`` [deg/s] (each default 0), ``t_ref`` [s]
+    (default 0) and the optional caps ``h_max``, ``k_max``, ``theta_bound_max_deg``;
+  - ``table``: the arrays ``t`` [s] (strictly increasing), ``h``, ``k``,
+    ``theta_bound_deg``, one value per time, interpolated linearly, held outside.
+
+  An obstacle may instead give ``h``, ``k`` and ``theta_bound_deg`` as keys of its own (not
+  with ``[obstacle.uncertainty]``): they override those of ``[uncertainty]`` (bounded or
+  growing).  Keys that ``[obstacle.uncertainty]`` leaves out come from ``[uncertainty]``
+  when both are the same model.  A required key given in neither place is an error (write
+  0 for none).
 * Validation is strict: unknown keys at every level, missing keys, wrong types (booleans and
   strings are not numbers; integers are), NaN or infinite numbers, absurd magnitudes,
   negative axes or uncertainty, an empty domain, a start or goal outside the domain and a
@@ -105,8 +138,7 @@ import numpy as np
 
 from .checks import MAX_MAGNITUDE, nonneg
 from .geometry import uncertain_box
-from .uncertainty import Bounded, Uncertainty, uncertainty_from_dict
-from .uncertainty import exact_degrees as _exact_degrees
+from .uncertainty import UNCERTAINTY_MODELS, Bounded, Uncertainty
 
 __all__ = [
     "MAX_MAGNITUDE",
@@ -524,7 +556,7 @@ _TOP_OPTIONAL = ("name", "description", "uncertainty", "obstacle")
 _DOMAIN = ("xmin", "xmax", "ymin", "ymax")
 _UNCERTAINTY = ("h", "k", "theta_bound_deg")
 _OBSTACLE_REQUIRED = ("name", "a", "b")
-_OBSTACLE_OPTIONAL = _UNCERTAINTY + ("x", "y", "theta", "samples")
+_OBSTACLE_OPTIONAL = _UNCERTAINTY + ("x", "y", "theta", "samples", "uncertainty")
 _COORDS = ("x", "y", "theta")
 
 
@@ -632,10 +664,9 @@ class _Reader:
         horizon = self.number("horizon", data["horizon"])
         if horizon <= 0:
             self.fail("horizon", f"must be > 0 (got {_show(data['horizon'])})")
-        defaults = {}
+        defaults = ("bounded", {})
         if "uncertainty" in data:
-            unc = self.table("uncertainty", data["uncertainty"], optional=_UNCERTAINTY)
-            defaults = {name: self.nonneg(f"uncertainty.{name}", v) for name, v in unc.items()}
+            defaults = self.uncertainty_table("uncertainty", data["uncertainty"])
         entries = data.get("obstacle", [])
         if not isinstance(entries, list | tuple):
             self.fail("obstacle", f"must be an array of tables, [[obstacle]] "
@@ -676,15 +707,7 @@ class _Reader:
         name = self.string(f"{key}.name", value["name"])
         a = self.nonneg(f"{key}.a", value["a"])
         b = self.nonneg(f"{key}.b", value["b"])
-        unc = {}
-        for field_name in _UNCERTAINTY:
-            if field_name in value:
-                unc[field_name] = self.nonneg(f"{key}.{field_name}", value[field_name])
-            elif field_name in defaults:
-                unc[field_name] = defaults[field_name]
-            else:
-                self.fail(f"{key}.{field_name}",
-                          "missing (give it here or in [uncertainty]; 0 for none)")
+        uncertainty = self.obstacle_uncertainty(key, value, defaults)
         given = [c for c in _COORDS if c in value]
         if given and "samples" in value:
             self.fail(key, "give either x, y, theta (sinusoids) or samples, not both")
@@ -698,8 +721,65 @@ class _Reader:
                            for c in _COORDS)
         else:
             self.fail(key, "missing trajectory: give x, y and theta, or samples")
-        return Obstacle(name, a, b, x, y, theta, h=unc["h"], k=unc["k"],
-                        theta_bound=float(np.deg2rad(unc["theta_bound_deg"])))
+        return Obstacle(name, a, b, x, y, theta, uncertainty=uncertainty)
+
+    def uncertainty_table(self, key, value):
+        """``(model name, {file key: number or list})`` of an uncertainty table, each number
+        checked (``t_ref`` may be negative, every other number is >= 0)."""
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a table (got {_show(value)})")
+        model = value.get("model", "bounded")
+        if not isinstance(model, str) or model not in UNCERTAINTY_MODELS:
+            self.fail(_join(key, "model"), f"must be one of "
+                                           f"{', '.join(map(repr, UNCERTAINTY_MODELS))} "
+                                           f"(got {_show(model)})")
+        cls = UNCERTAINTY_MODELS[model]
+        keys = cls.file_keys()
+        self.table(key, value, optional=("model",) + tuple(keys))
+        out = {}
+        for name, v in value.items():
+            if name == "model":
+                continue
+            sub = _join(key, name)
+            check = self.number if keys[name][1] == "time" else self.nonneg
+            if name in cls.array_keys():
+                out[name] = [check(f"{sub}[{i}]", x) for i, x in enumerate(self.array(sub, v))]
+            else:
+                out[name] = check(sub, v)
+        return model, out
+
+    def obstacle_uncertainty(self, key, value, defaults):
+        """The obstacle's model: its ``[obstacle.uncertainty]`` table, or the scenario's
+        ``[uncertainty]`` with the obstacle's own ``h``, ``k``, ``theta_bound_deg`` over it;
+        keys the obstacle's table leaves out come from ``[uncertainty]`` when that is the same
+        model (module docstring)."""
+        legacy = [n for n in _UNCERTAINTY if n in value]
+        if "uncertainty" in value:
+            if legacy:
+                self.fail(_join(key, legacy[0]), "give h, k and theta_bound_deg here or in "
+                                                 "[obstacle.uncertainty], not both")
+            where = _join(key, "uncertainty")
+            model, table = self.uncertainty_table(where, value["uncertainty"])
+            if model == defaults[0]:
+                table = {**defaults[1], **table}
+            missing_key = where
+        else:
+            model, table = defaults
+            if legacy and model in ("table",):
+                self.fail(_join(key, legacy[0]), f"the [uncertainty] default is a {model!r} "
+                                                 f"model: give this obstacle its own "
+                                                 f"[obstacle.uncertainty] table")
+            table = {**table, **{n: self.nonneg(_join(key, n), value[n]) for n in legacy}}
+            missing_key = key
+        cls = UNCERTAINTY_MODELS[model]
+        for name in cls.file_keys():
+            if name not in table and name not in cls.optional_keys:
+                self.fail(_join(missing_key, name),
+                          "missing (give it here or in [uncertainty]; 0 for none)")
+        try:
+            return cls.from_dict(table)
+        except (TypeError, ValueError) as err:
+            self.fail(_join(key, "uncertainty"), str(err))
 
     def sinusoid(self, key, value, angle):
         if not isinstance(value, dict):
@@ -782,6 +862,19 @@ def _toml_sinusoid(s):
     return f"{{ c0 = {_toml_number(s.c0)}, terms = [{terms}] }}"
 
 
+def _toml_uncertainty(model):
+    """The lines of an uncertainty table: a bounded model as today's three keys (no
+    ``model``), any other with ``model`` first (:meth:`Uncertainty.to_dict`)."""
+    table = model.to_dict()
+    if isinstance(model, Bounded):
+        del table["model"]
+    def text(v):
+        if isinstance(v, str):
+            return _toml_string(v)
+        return _toml_array(v) if isinstance(v, list) else _toml_number(v)
+    return [f"{key} = {text(v)}" for key, v in table.items()]
+
+
 def scenario_to_toml(scenario, *, comment=None):
     """The scenario as the text of a scenario file that :func:`load_scenario` reads back to an
     equal :class:`Scenario` (obstacle for obstacle, to the last bit).
@@ -810,18 +903,16 @@ def scenario_to_toml(scenario, *, comment=None):
               f"goal = {_toml_array(scenario.goal)}", "", "[domain]"]
     lines += [f"{key} = {_toml_number(v)}" for key, v in zip(_DOMAIN, scenario.domain,
                                                               strict=True)]
-    unc = {(o.h, o.k, o.theta_bound) for o in scenario.obstacles}
-    shared = len(unc) == 1
+    models = {o.uncertainty for o in scenario.obstacles}
+    shared = len(models) == 1
     if shared:
-        h, k, tb = unc.pop()
-        lines += ["", "[uncertainty]", f"h = {_toml_number(h)}", f"k = {_toml_number(k)}",
-                  f"theta_bound_deg = {_toml_number(_exact_degrees(tb))}"]
+        lines += ["", "[uncertainty]"] + _toml_uncertainty(models.pop())
     for i, o in enumerate(scenario.obstacles):
         lines += ["", "[[obstacle]]", f"name = {_toml_string(o.name)}",
                   f"a = {_toml_number(o.a)}", f"b = {_toml_number(o.b)}"]
-        if not shared:
-            lines += [f"h = {_toml_number(o.h)}", f"k = {_toml_number(o.k)}",
-                      f"theta_bound_deg = {_toml_number(_exact_degrees(o.theta_bound))}"]
+        own = not shared and isinstance(o.uncertainty, Bounded)
+        if own:  # today's keys, in the obstacle itself
+            lines += _toml_uncertainty(o.uncertainty)
         coords = (o.x, o.y, o.theta)
         if all(isinstance(c, Sinusoid) for c in coords):
             lines += [f"{name} = {_toml_sinusoid(c)}" for name, c in zip(_COORDS, coords,
@@ -834,4 +925,6 @@ def scenario_to_toml(scenario, *, comment=None):
             raise ValueError(f"obstacle[{i}] ({o.name!r}): a scenario file takes x, y and "
                              f"theta as three sinusoids or as tables on the same sample "
                              f"times, not a mix")
+        if not shared and not own:  # a model of its own, in a sub-table after the samples
+            lines += ["[obstacle.uncertainty]"] + _toml_uncertainty(o.uncertainty)
     return "\n".join(lines) + "\n"

@@ -91,6 +91,23 @@ class Uncertainty:
     """
 
     name = None
+    #: File keys a scenario file may leave out (their fields' defaults apply); the reader
+    #: requires the others (:meth:`from_dict` itself takes the dataclass defaults).
+    optional_keys = ()
+
+    @classmethod
+    def file_keys(cls):
+        """``{file key: (field name, kind)}`` of the model's ``[obstacle.uncertainty]`` table,
+        ``kind`` one of ``"length"``, ``"angle"`` (degrees in the file), ``"time"``; a field
+        whose default is a tuple takes an array."""
+        return {f.metadata.get("key", f.name): (f.name, f.metadata.get("kind", "time"))
+                for f in dataclasses.fields(cls)}
+
+    @classmethod
+    def array_keys(cls):
+        """The file keys that take arrays (a tabulated model's columns)."""
+        return tuple(f.metadata.get("key", f.name) for f in dataclasses.fields(cls)
+                     if isinstance(f.default, tuple))
 
     def bounds(self, t):
         """``(h, k, theta_bound)`` at times ``t`` [s]: three float arrays shaped like ``t``
@@ -197,6 +214,8 @@ class Growing(Uncertainty):
     uncertainty that grows with the look-ahead)."""
 
     name = "growing"
+    optional_keys = ("h_rate", "k_rate", "theta_bound_rate_deg", "t_ref", "h_max", "k_max",
+                     "theta_bound_max_deg")
     h: float = _length()
     k: float = _length()
     theta_bound: float = _angle("theta_bound_deg")
