@@ -98,10 +98,11 @@ def test_tabulated_refuses_bad_tables(kwargs, match):
 
 
 @pytest.mark.parametrize("make, match", [
-    (lambda: Bounded(h=-0.1), "h must be a finite number >= 0"),
-    (lambda: Bounded(h=float("nan")), "h must be a finite number >= 0"),
+    (lambda: Bounded(h=-0.1), "h must be >= 0"),
+    (lambda: Bounded(h=float("nan")), "h must not be NaN"),
     (lambda: Bounded(k=2e6), "k must be at most"),
-    (lambda: Growing(h_rate=-1.0), "h_rate must be a finite number >= 0"),
+    (lambda: Growing(h_rate=-1.0), "h_rate must be >= 0"),
+    (lambda: Growing(h_rate=float("inf")), "h_rate must be finite"),
     (lambda: Growing(t_ref=float("inf")), "t_ref must be one finite time"),
 ])
 def test_models_refuse_bad_numbers(make, match):
@@ -208,3 +209,16 @@ def test_exact_degrees_reads_back_the_same_radians():
         assert float(np.deg2rad(exact_degrees(a))) == a
     for a in rng.uniform(0, 2 * np.pi, 2000):  # any angle: within an ulp
         np.testing.assert_array_max_ulp(np.deg2rad(exact_degrees(a)), a, maxulp=1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.one_of(growing(), tabulated()), st.floats(-5.0, 20.0), st.floats(0.0, 15.0))
+def test_max_bounds_is_the_largest_bound_on_the_interval(model, t0, width):
+    t1 = t0 + width
+    peak = model.max_bounds(t0, t1)
+    ts = np.linspace(t0, t1, 2001)
+    dense = model.bounds(ts)
+    step = ts[1] - ts[0] if width > 0 else 0.0
+    for p, v, r in zip(peak, dense, model.rates(), strict=True):
+        # attained at a time of the interval, and above every sample of it
+        assert v.max() - 1e-12 <= p <= v.max() + r * step + 1e-12

@@ -97,6 +97,19 @@ def nonneg_number(name, value, *, allow_inf=False):
     return out
 
 
+def bound_number(name, value):
+    """An uncertainty bound (or rate or cap): one finite real number in ``[0,
+    MAX_MAGNITUDE]``, or a ValueError/TypeError naming ``name`` (the one check behind the
+    scenario's, the gallery's and the uncertainty models' arguments)."""
+    arr = np.asarray(value) if not isinstance(value, bool | np.bool_) else None
+    if arr is None or arr.ndim != 0 or arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be a real number (got {value!r})")
+    out = float(nonneg(name, arr))
+    if out > MAX_MAGNITUDE:
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} (got {value!r})")
+    return out
+
+
 def positive(name, value):
     """``value`` as a float, refusing anything but a finite number > 0."""
     out = _real_number(name, value, "a number > 0")

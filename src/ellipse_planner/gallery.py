@@ -50,14 +50,14 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Callable
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 
-from .checks import check_count, nonneg
+from .checks import bound_number, check_count
 from .geometry import uncertain_box
 from .scenario import (
-    MAX_MAGNITUDE,
     Obstacle,
     Scenario,
     Sinusoid,
@@ -65,6 +65,7 @@ from .scenario import (
     get_scenario,
     paper_scenario,
 )
+from .uncertainty import Uncertainty
 
 __all__ = [
     "GALLERY",
@@ -275,17 +276,8 @@ def _seed_generator(rng):
     return np.random.default_rng(int(rng))
 
 
-def _uncertainty(name, value):
-    """``value`` as a float in ``[0, MAX_MAGNITUDE]``, or an error naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number (got {value!r})")
-    value = float(nonneg(name, value))
-    if value > MAX_MAGNITUDE:
-        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} (got {value!r})")
-    return value
-
-
-def gallery_scenario(name, *, n_obstacles=None, rng=0, h=None, k=None, theta_bound=None):
+def gallery_scenario(name, *, n_obstacles=None, rng=0, h=None, k=None, theta_bound=None,
+                     uncertainty=None):
     """A scenario of the gallery (:data:`GALLERY`), the same for the same arguments.
 
     Parameters
@@ -301,6 +293,10 @@ def gallery_scenario(name, *, n_obstacles=None, rng=0, h=None, k=None, theta_bou
         Centre uncertainty [length] of every obstacle, >= 0; default the entry's.
     theta_bound : float, optional
         Rotation uncertainty [rad] of every obstacle, >= 0; default the entry's.
+    uncertainty : Uncertainty, optional
+        Instead of ``h``, ``k``, ``theta_bound``: every obstacle's model
+        (:mod:`ellipse_planner.uncertainty`), e.g. bounds that grow with time.  The layout
+        keeps the start and goal clear at the model's largest bounds over the horizon.
 
     Returns
     -------
@@ -323,10 +319,19 @@ def gallery_scenario(name, *, n_obstacles=None, rng=0, h=None, k=None, theta_bou
     if entry.max_n is not None and n > entry.max_n:
         raise ValueError(f"n_obstacles must be at most {entry.max_n} for {name!r} (got {n})")
     gen = _seed_generator(rng)
-    h, k, theta_bound = (_uncertainty(label, d if v is None else v) for label, v, d in
+    if uncertainty is not None:
+        if not isinstance(uncertainty, Uncertainty):
+            raise TypeError(f"uncertainty must be an Uncertainty model (got "
+                            f"{type(uncertainty).__name__})")
+        if any(v is not None for v in (h, k, theta_bound)):
+            raise ValueError("give h, k, theta_bound or uncertainty, not both")
+        h, k, theta_bound = uncertainty.max_bounds(0.0, _HORIZON)
+    h, k, theta_bound = (bound_number(label, d if v is None else v) for label, v, d in
                          zip(("h", "k", "theta_bound"), (h, k, theta_bound), entry.uncertainty,
                              strict=True))
     obstacles = tuple(entry.build(n, gen, h, k, theta_bound))
+    if uncertainty is not None:  # laid out for the largest bounds, planned with the model
+        obstacles = tuple(replace(o, uncertainty=uncertainty) for o in obstacles)
     seed = None if isinstance(rng, np.random.Generator) else int(rng)
     return Scenario(obstacles=obstacles, meta={
         "source": f"gallery:{name}", "name": name, "description": entry.summary,

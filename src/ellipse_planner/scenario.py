@@ -136,7 +136,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .checks import MAX_MAGNITUDE, nonneg
+from .checks import MAX_MAGNITUDE, bound_number, nonneg
 from .geometry import uncertain_box
 from .uncertainty import UNCERTAINTY_MODELS, Bounded, Uncertainty
 
@@ -366,14 +366,6 @@ def _bounded(name, value):
     return arr
 
 
-def _uncertainty_arg(name, value):
-    """``value`` as a float, or a ValueError/TypeError naming ``name``."""
-    arr = np.asarray(value)
-    if arr.ndim != 0 or arr.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be a real number (got {value!r})")
-    return float(_bounded(name, arr))
-
-
 def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):
     """The paper's five moving ellipses E1..E5 exactly as its §4.1 footnote gives them.
 
@@ -394,7 +386,7 @@ def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):
         If ``h``, ``k`` or ``theta_bound`` is negative, NaN, infinite or above
         :data:`MAX_MAGNITUDE` (the message names it).
     """
-    unc = {name: _uncertainty_arg(name, value)
+    unc = {name: bound_number(name, value)
            for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))}
     obstacles = (
         Obstacle("E1", 0.12, 0.06, _sin(0.55, (1 / 20, 1, 0)), _sin(0.45, (1 / 20, 1, 0)),
@@ -446,13 +438,30 @@ def with_uncertainty(scenario, *, h=None, k=None, theta_bound=None):
     """The scenario with every obstacle's ``h``, ``k`` [length] and/or ``theta_bound`` [rad]
     replaced by the given values (``None`` keeps each obstacle's own); the replaced values are
     listed in ``meta["overrides"]``.  Raises ``ValueError`` naming a negative, NaN, infinite or
-    absurd (above :data:`MAX_MAGNITUDE`) value."""
-    overrides = {name: _uncertainty_arg(name, value)
+    absurd (above :data:`MAX_MAGNITUDE`) value.
+
+    Constant bounds (the CLI's ``--h``, ``--k``, ``--theta-bound-deg``): an obstacle with a
+    :class:`~ellipse_planner.uncertainty.Bounded` model has the given fields replaced; one
+    with a model that changes with time gets a ``Bounded`` model when all three are given,
+    and a ValueError naming it otherwise (half a growing model and half a constant one is
+    neither)."""
+    overrides = {name: bound_number(name, value)
                  for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))
                  if value is not None}
     if not overrides:
         return scenario
-    return replace(scenario, obstacles=tuple(replace(o, **overrides) for o in scenario.obstacles),
+    obstacles = []
+    for o in scenario.obstacles:
+        if isinstance(o.uncertainty, Bounded):
+            obstacles.append(replace(o, uncertainty=replace(o.uncertainty, **overrides)))
+        elif len(overrides) == 3:
+            obstacles.append(replace(o, uncertainty=Bounded(**overrides)))
+        else:
+            missing = [n for n in ("h", "k", "theta_bound") if n not in overrides]
+            raise ValueError(f"obstacle {o.name!r} has a {o.uncertainty.name!r} uncertainty "
+                             f"model: to replace it by constant bounds give "
+                             f"{', '.join(missing)} too")
+    return replace(scenario, obstacles=tuple(obstacles),
                    meta={**scenario.meta, "overrides": overrides})
 
 

@@ -39,7 +39,7 @@ import dataclasses
 
 import numpy as np
 
-from .checks import MAX_MAGNITUDE, nonneg, nonneg_number, real_array
+from .checks import MAX_MAGNITUDE, bound_number, nonneg, nonneg_number, real_array
 
 __all__ = ["UNCERTAINTY_MODELS", "Bounded", "Growing", "Tabulated", "Uncertainty",
            "exact_degrees", "get_uncertainty_model", "register_uncertainty_model",
@@ -64,19 +64,11 @@ def exact_degrees(angle):
     return exact[0] if exact else d
 
 
-def _bound(name, value):
-    """One finite number in [0, MAX_MAGNITUDE], or a ValueError/TypeError naming ``name``."""
-    out = nonneg_number(name, value)
-    if out > MAX_MAGNITUDE:
-        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} (got {value!r})")
-    return out
-
-
 def _cap(name, value, floor):
     """An optional cap: None, or a bound at least ``floor`` (the value it caps at t_ref)."""
     if value is None:
         return None
-    out = _bound(name, value)
+    out = bound_number(name, value)
     if out < floor:
         raise ValueError(f"{name} = {out:g} is below the value it caps at t_ref ({floor:g})")
     return out
@@ -119,6 +111,20 @@ class Uncertainty:
         [length/s] and ``|dTheta/dt|`` [rad/s] over all time (the bounds are Lipschitz with
         these constants)."""
         raise NotImplementedError
+
+    def breakpoints(self):
+        """Times [s] where the bounds' slopes may change (they are linear in between)."""
+        return ()
+
+    def max_bounds(self, t0, t1):
+        """The largest ``(h, k, theta_bound)`` over ``[t0, t1]`` [s], each on its own: the
+        bounds are piecewise linear, so the maxima are at the ends or at
+        :meth:`breakpoints`."""
+        t0, t1 = float(t0), float(t1)
+        if not t0 <= t1:
+            raise ValueError(f"max_bounds: need t0 <= t1 (got {t0!r}, {t1!r})")
+        ts = np.array([t0, t1] + [b for b in self.breakpoints() if t0 < b < t1])
+        return tuple(float(np.max(v)) for v in self.bounds(ts))
 
     @property
     def constant(self):
@@ -196,7 +202,7 @@ class Bounded(Uncertainty):
 
     def __post_init__(self):
         for f in ("h", "k", "theta_bound"):
-            object.__setattr__(self, f, _bound(f, getattr(self, f)))
+            object.__setattr__(self, f, bound_number(f, getattr(self, f)))
 
     def bounds(self, t):
         t = real_array("t", t)
@@ -230,7 +236,7 @@ class Growing(Uncertainty):
 
     def __post_init__(self):
         for f in ("h", "k", "theta_bound", "h_rate", "k_rate", "theta_bound_rate"):
-            object.__setattr__(self, f, _bound(f, getattr(self, f)))
+            object.__setattr__(self, f, bound_number(f, getattr(self, f)))
         t_ref = real_array("t_ref", self.t_ref)
         if t_ref.ndim or not np.isfinite(t_ref):
             raise ValueError(f"t_ref must be one finite time [s] (got {self.t_ref!r})")
@@ -238,6 +244,15 @@ class Growing(Uncertainty):
         for f, floor in (("h_max", self.h), ("k_max", self.k),
                          ("theta_bound_max", self.theta_bound)):
             object.__setattr__(self, f, _cap(f, getattr(self, f), floor))
+
+    def breakpoints(self):
+        out = [self.t_ref]
+        for value, rate, cap in ((self.h, self.h_rate, self.h_max),
+                                 (self.k, self.k_rate, self.k_max),
+                                 (self.theta_bound, self.theta_bound_rate, self.theta_bound_max)):
+            if cap is not None and rate > 0:
+                out.append(self.t_ref + (cap - value) / rate)
+        return tuple(out)
 
     def _one(self, t, value, rate, cap):
         out = value + rate * np.maximum(0.0, t - self.t_ref)
@@ -294,6 +309,9 @@ class Tabulated(Uncertainty):
         ts = np.asarray(self.t)
         return tuple(np.interp(t, ts, np.asarray(getattr(self, f)))
                      for f in ("h", "k", "theta_bound"))
+
+    def breakpoints(self):
+        return self.t
 
     def rates(self):
         ts = np.asarray(self.t)
