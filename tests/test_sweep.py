@@ -252,3 +252,24 @@ def test_run_seeds_on_dask_is_serial_run_seeds(dask_client):
     for a, b in zip(parallel, run_seeds(sc, range(4), population_size=10, max_generations=5),
                     strict=True):
         assert a.x.tolist() == b.x.tolist() and a.fun == b.fun and a.nfev == b.nfev
+
+
+@pytest.mark.parametrize("flags", [[], ["--free-arrival", "--order", "3",
+                                        "--control-points", "5"]])
+def test_cli_plan_and_sweep_build_the_same_bspline_family(tmp_path, capsys, flags):
+    """Issue 20's bug: ``plan --path bspline`` arrived at 7 s while ``sweep --path bspline``
+    had a free arrival on [0.5, 10] s.  Now both read the same flags into one family."""
+    common = ["--scenario", "gallery:crossing:2", "--path", "bspline", *flags]
+    assert cli.main(["plan", *common, "--seed", "0", "--json"]) == 0
+    planned = json.loads(capsys.readouterr().out)
+    out = tmp_path / "b.csv"
+    assert cli.main(["sweep", *common, "--seeds", "0", "--workers", "1", "--out",
+                     str(out)]) == 0
+    (row,) = read_rows(out)
+    assert json.loads(row["x"]) == planned["x"]
+    assert float(row["t_goal"]) == planned["t_goal"]
+    if not flags:
+        assert planned["t_goal"] == 7.0 and len(planned["x"]) == 10  # fixed arrival
+        assert "order" in row and row["free_arrival"] == "False"
+    else:
+        assert len(planned["x"]) == 7 and row["order"] == "3"  # 3 interior points x 2 + T

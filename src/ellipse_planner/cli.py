@@ -222,14 +222,7 @@ def _add_planning_options(p):
     p.add_argument("--minimizer", choices=tuple(MINIMIZERS), default="ga",
                    help="optimiser: the MATLAB-faithful GA (default) or scipy's "
                         "differential evolution")
-    p.add_argument("--order", type=_int_at_least(1), default=4, metavar="N",
-                   help="--path bspline: spline order (degree + 1, >= 2; default 4, cubic)")
-    p.add_argument("--control-points", type=_int_at_least(1), default=7, metavar="M",
-                   help="--path bspline: control points, start and goal included "
-                        "(>= the order; default 7)")
-    p.add_argument("--free-arrival", action="store_true",
-                   help="--path bspline: the arrival time is a decision variable, bounded "
-                        "by the horizon (default: arrive at 7 s)")
+    _add_path_options(p)
     p.add_argument("--v-max", type=_positive_float, default=None, metavar="V",
                    help="speed limit [length/s], proved on the whole interval")
     p.add_argument("--objective", choices=COSTS, default=None,
@@ -285,6 +278,18 @@ _SWEEP_OPTIONS = {
 }
 
 
+def _add_path_options(p):
+    """--order, --control-points and --free-arrival: the same for plan and sweep."""
+    p.add_argument("--order", type=_int_at_least(1), default=4, metavar="N",
+                   help="--path bspline: spline order (degree + 1, >= 2; default 4, cubic)")
+    p.add_argument("--control-points", type=_int_at_least(1), default=7, metavar="M",
+                   help="--path bspline: control points, start and goal included "
+                        "(>= the order; default 7)")
+    p.add_argument("--free-arrival", action="store_true",
+                   help="--path bspline: the arrival time is a decision variable, bounded "
+                        "by the horizon (default: arrive at 7 s)")
+
+
 def _add_sweep_parser(sub):
     sw = sub.add_parser(
         "sweep", help="many plans: scenarios x uncertainty x safe sets x settings x seeds, "
@@ -313,7 +318,8 @@ def _add_sweep_parser(sub):
     sw.add_argument("--mode", choices=("certified", "paper"), default="certified",
                     help="certified (default) or the paper's sampled check only")
     sw.add_argument("--path", choices=tuple(PATH_FAMILIES), default="paper",
-                    help="path family (default: the paper's)")
+                    help="path family (default: the paper's); the same family as plan's")
+    _add_path_options(sw)
     sw.add_argument("--minimizer", choices=tuple(MINIMIZERS), default="ga",
                     help="optimiser (default ga)")
     sw.add_argument("--out", required=True, metavar="FILE.csv",
@@ -345,7 +351,7 @@ def _sweep(args):
     tasks = make_tasks(args.scenario, args.seeds, h=args.h, k=args.k,
                        theta_bound_deg=args.theta_bound_deg, safe_sets=args.safe_set,
                        options=options, mode=args.mode, path=args.path,
-                       minimizer=args.minimizer)
+                       minimizer=args.minimizer, path_options=_path_options(args))
     last = [-math.inf]
 
     def progress(p):
@@ -382,20 +388,26 @@ def _scenario(args):
     return scenario_from_spec(args.scenario, h=args.h, k=args.k, theta_bound=tb)
 
 
+def _path_options(args):
+    """The path family's options from ``--order``, ``--control-points`` and
+    ``--free-arrival``: what ``plan`` and ``sweep`` both build (one family for one
+    ``--path``)."""
+    if args.path == "bspline":
+        return dict(order=args.order, control_points=args.control_points,
+                    free_arrival=args.free_arrival)
+    for flag, value, default in (("--order", args.order, 4),
+                                 ("--control-points", args.control_points, 7),
+                                 ("--free-arrival", args.free_arrival, False)):
+        if value != default:
+            raise ValueError(f"{flag} needs --path bspline (the paper's family is fixed)")
+    return {}
+
+
 def _plan_options(args, scenario):
     """Keyword arguments of ``plan`` from the command line."""
     from .paths import get_path
 
-    if args.path == "bspline":
-        family = get_path("bspline", scenario, order=args.order,
-                          control_points=args.control_points, free_arrival=args.free_arrival)
-    else:
-        for flag, value, default in (("--order", args.order, 4),
-                                     ("--control-points", args.control_points, 7),
-                                     ("--free-arrival", args.free_arrival, False)):
-            if value != default:
-                raise ValueError(f"{flag} needs --path bspline (the paper's family is fixed)")
-        family = get_path(args.path, scenario)
+    family = get_path(args.path, scenario, **_path_options(args))
     return dict(mode=args.mode, safe_set=args.safe_set, minimizer=args.minimizer,
                 path=family, cost=args.objective, v_max=args.v_max)
 

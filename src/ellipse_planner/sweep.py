@@ -86,7 +86,9 @@ class Task:
     ``paper``, ``gallery:NAME[:N[:SEED]]`` or a file); ``h``, ``k`` [length] and
     ``theta_bound_deg`` [deg], when not ``None``, replace every obstacle's uncertainty;
     ``options`` are further keyword arguments of ``plan`` (the GA's ``population_size``,
-    ``n_starts``, ...) as sorted ``(name, value)`` pairs.
+    ``n_starts``, ...) as sorted ``(name, value)`` pairs, and ``path_options`` those of the
+    path family (``get_path(path, scenario, **path_options)``: for ``bspline`` the
+    ``order``, ``control_points`` and ``free_arrival`` that ``plan --path bspline`` uses).
     """
 
     scenario: str
@@ -99,10 +101,12 @@ class Task:
     path: str = "paper"
     minimizer: str = "ga"
     options: tuple = field(default=())
+    path_options: tuple = field(default=())
 
     def inputs(self):
         """The input columns of this task's row (options by name)."""
         out = {name: getattr(self, name) for name in INPUT_COLUMNS}
+        out.update(self.path_options)
         out.update(self.options)
         return out
 
@@ -113,7 +117,7 @@ class Task:
 
 def make_tasks(scenarios=("paper",), seeds=(0,), *, h=(None,), k=(None,),
                theta_bound_deg=(None,), safe_sets=("box",), options=None, mode="certified",
-               path="paper", minimizer="ga"):
+               path="paper", minimizer="ga", path_options=None):
     """The Cartesian product as a list of :class:`Task`, seeds varying fastest.
 
     Parameters
@@ -129,6 +133,9 @@ def make_tasks(scenarios=("paper",), seeds=(0,), *, h=(None,), k=(None,),
         ``{"population_size": (40, 80)}``; every combination is a setting.
     mode, path, minimizer : str
         The same for every task.
+    path_options : dict, optional
+        The path family's options, the same for every task (e.g. ``{"order": 4,
+        "control_points": 7, "free_arrival": False}``, what ``plan --path bspline`` builds).
 
     Returns
     -------
@@ -136,12 +143,14 @@ def make_tasks(scenarios=("paper",), seeds=(0,), *, h=(None,), k=(None,),
         In the order scenario, h, k, theta_bound_deg, safe set, options, seed.
     """
     options = dict(options or {})
+    path_opts = tuple(sorted(dict(path_options or {}).items()))
     names = sorted(options)
     settings = [tuple(zip(names, values, strict=True))
                 for values in itertools.product(*(tuple(options[n]) for n in names))]
     seeds = [int(s) for s in seeds]
     return [Task(scenario=str(sc), seed=seed, h=hh, k=kk, theta_bound_deg=tb, safe_set=ss,
-                 mode=mode, path=path, minimizer=minimizer, options=opts)
+                 mode=mode, path=path, minimizer=minimizer, options=opts,
+                 path_options=path_opts)
             for sc, hh, kk, tb, ss, opts, seed in itertools.product(
                 scenarios, h, k, theta_bound_deg, safe_sets, settings, seeds)]
 
@@ -178,7 +187,8 @@ def run_task(task, scenario=None):
     if scenario is None:
         scenario = _scenario_of(task)
     res = plan(scenario, rng=task.seed, mode=task.mode, safe_set=task.safe_set,
-               minimizer=task.minimizer, path=get_path(task.path, scenario),
+               minimizer=task.minimizer,
+               path=get_path(task.path, scenario, **dict(task.path_options)),
                **dict(task.options))
     return {**task.inputs(), **plan_fields(res)}
 
@@ -219,8 +229,9 @@ class SweepResult(NamedTuple):
 
 
 def _columns(tasks):
+    path_options = sorted({name for t in tasks for name, _ in t.path_options})
     options = sorted({name for t in tasks for name, _ in t.options})
-    return list(INPUT_COLUMNS) + options, list(RESULT_COLUMNS)
+    return list(INPUT_COLUMNS) + path_options + options, list(RESULT_COLUMNS)
 
 
 def _key(inputs, key_columns):
