@@ -201,3 +201,21 @@ def test_plan_bad_arguments():
         plan(sc, margin=-1)
     with pytest.raises(ValueError, match="dt"):
         plan(sc, dt=0)
+
+
+def test_seed_none_runs_the_minimizer_as_the_planner_and_fun_follows_cost():
+    """Issue 20's bugs: ``seed=None`` skips the lattice (no seed route, and the minimizer is
+    not called a fallback), and ``fun`` is the fitness for ``cost``, not the paper's."""
+    from ellipse_planner.gallery import gallery_scenario
+    from ellipse_planner.paths import get_path
+
+    sc = gallery_scenario("crossing", n_obstacles=2)
+    messages = []
+    res = plan(sc, path=get_path("bspline", sc), v_max=1.5, seed=None, rng=0,
+               progress=messages.append)
+    assert res.seed_routes == [] and res.nit > 0 and not res.fallback
+    assert res.fallback_runs == 0 and res.certified
+    assert messages and messages[0].startswith("seed=None: running the ga")
+    assert res.cost == "length" and res.fun == res.path_length  # no norm term, no CF
+    paper_fun = Objective(sc, get_path("bspline", sc), cost="paper")(res.x[None])[0]
+    assert paper_fun > res.fun + 1.0  # what the docstring used to promise is another number

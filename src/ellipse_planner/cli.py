@@ -466,9 +466,13 @@ def _plan(args):
     else:
         print(f"{'success' if res.success else 'FAILED'}: {res.message}")
         print(f"x = [{', '.join(f'{v:.6f}' for v in res.x)}]")
-        print(f"fitness {res.fun:.6f} = path length {res.path_length:.6f} + collisions "
-              f"{res.collisions} + norm; max obstacle function {res.max_obstacle_function:.4f} "
-              f"at t = {res.t_max_obstacle_function:.2f} s")
+        terms = {"paper": f"path length {res.path_length:.6f} + collisions {res.collisions} "
+                          f"+ norm",
+                 "length": f"path length {res.path_length:.6f} + collisions {res.collisions}",
+                 "time": f"arrival time {res.t_goal:.6f} + collisions {res.collisions}"}
+        print(f"fitness {res.fun:.6f} = {terms.get(res.cost, res.cost)}; max obstacle "
+              f"function {res.max_obstacle_function:.4f} at t = "
+              f"{res.t_max_obstacle_function:.2f} s")
         if res.nit or not res.seed_routes:
             print(f"{res.nit} generations, {res.nfev} evaluations, {seconds:.3f} s")
         else:

@@ -300,7 +300,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     Returns
     -------
     scipy.optimize.OptimizeResult
-        ``x``, ``fun`` (paper objective of ``x``), ``path_length``, ``t_goal`` (arrival [s]),
+        ``x``, ``fun`` (the fitness of ``x`` for ``cost``, on the samples, without the
+        margin: the paper's ``PL + CF + ||[X, Y]||`` for ``"paper"``, ``length + CF`` or
+        ``arrival time + CF`` otherwise, plus the speed penalty), ``cost``, ``v_max``,
+        ``path_length``, ``t_goal`` (arrival [s]),
         ``collisions`` (samples in a safe set), ``max_obstacle_function``,
         ``t_max_obstacle_function``, ``certified``, ``certificate``,
         ``sample_collision_free``, ``nit``, ``nfev`` (totals over the runs), ``success``,
@@ -309,7 +312,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         ``safe_set`` (its name), ``minimizer`` (its name), ``n_starts``, ``start_funs``
         (each start's ``fun``, ``inf`` if not certified; the first is what ``n_starts=1``
         returns), ``attempts`` (runs of the chosen start), ``fallback`` (True when the smooth
-        pipeline's minimizer fallback ran), ``fallback_runs``, ``seed_routes`` (one dict per
+        pipeline's minimizer ran as a fallback after the seed stage; never with ``seed=None``,
+        where it is the planner), ``fallback_runs``, ``seed_routes`` (one dict per
         route tried, the direct one included: ``route``, ``found``, ``certified``, ``cost``,
         ``message``, ``margin``, ``converged``), ``seconds``.
     """
@@ -367,11 +371,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
                 runs += 1
                 fallback_runs += 1
                 if progress is not None:
-                    why = ("every seed route failed to certify" if seed == "lattice"
-                           else "seed=None")
                     what = minimizer if isinstance(minimizer, str) else "minimizer"
-                    progress(f"{why}: running the {what} "
-                             f"fallback (margin {m:g}, budget {max(left, 0):.0f} s)")
+                    how = (f"every seed route failed to certify: running the {what} fallback"
+                           if seed == "lattice" else f"seed=None: running the {what}")
+                    progress(f"{how} (margin {m:g}, budget {max(left, 0):.0f} s)")
                 chosen, cert, res = _fallback(scenario, objective_at(m), fmin, gen, options,
                                               n_certify, v_max, max(left, 0.0), progress)
                 nit += int(getattr(res, "nit", 0))
@@ -435,6 +438,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         success=success, message=message, history=getattr(res, "history", None), margin=m,
         mode=mode, safe_set=safe_set.name, minimizer=name, cost=cost, v_max=v_max,
         n_starts=n_starts,
-        start_funs=np.array(start_funs), attempts=runs, fallback=fallback_runs > 0,
-        fallback_runs=fallback_runs, seed_routes=tried, seconds=time.perf_counter() - t0,
+        start_funs=np.array(start_funs), attempts=runs,
+        fallback=seed == "lattice" and fallback_runs > 0,
+        fallback_runs=fallback_runs if seed == "lattice" else 0, seed_routes=tried,
+        seconds=time.perf_counter() - t0,
     )
