@@ -55,3 +55,38 @@ def test_studies_and_viz_are_subpackages_and_the_core_is_flat():
     assert (PACKAGE / "studies" / "__init__.py").exists()
     assert (PACKAGE / "viz" / "__init__.py").exists()
     assert not core & {"figures", "widgets", "tuning", "validation", "study", "beyond_box"}
+
+
+def test_no_import_cycle_among_the_packages_modules():
+    """Issue 20: scenario, geometry and checks imported each other (checks reached back into
+    scenario).  The module graph (``from . import x`` counts as importing module ``x``) has
+    no cycle."""
+    graph = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        deps = set()
+        for module, names in _imports(path):
+            if not module.startswith("ellipse_planner"):
+                continue
+            subs = [f"{module}.{n}" for n in names
+                    if (PACKAGE.parent / Path(*f"{module}.{n}".split("."))).with_suffix(
+                        ".py").exists()]
+            deps.update(subs or [module])
+        graph[name] = deps - {name}
+    state = {}
+
+    def visit(node, trail):
+        state[node] = "open"
+        for dep in sorted(graph.get(node, ())):
+            if dep == "ellipse_planner":  # the package's __init__ gathers, nothing imports it
+                continue
+            assert state.get(dep) != "open", " -> ".join(trail + [dep])
+            if dep not in state:
+                visit(dep, trail + [dep])
+        state[node] = "done"
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    assert graph["ellipse_planner.checks"] <= set()  # a leaf

@@ -51,9 +51,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import check_count, check_scenario, nonneg_number, positive, real_array
+from .checks import check_count, nonneg_number, positive, real_array
 from .paths import resolve_path
 from .safe_sets import get_safe_set
+from .scenario_model import check_scenario
 
 __all__ = ["Certificate", "certify", "certify_best"]
 

@@ -17,11 +17,11 @@ import numpy as np
 
 __all__ = [
     "MAX_MAGNITUDE",
+    "bound_number",
     "broadcast_shapes",
     "check_box_params",
     "check_count",
     "check_rng",
-    "check_scenario",
     "finite",
     "nonneg",
     "nonneg_number",
@@ -138,17 +138,6 @@ def check_rng(rng):
         raise ValueError(f"rng must be None, an integer seed >= 0 or a numpy Generator "
                          f"(got {rng!r})")
     return np.random.default_rng(int(rng))
-
-
-def check_scenario(scenario):
-    """``scenario`` itself if it is a :class:`~ellipse_planner.scenario.Scenario`."""
-    # Imported here: the scenario module itself uses these checks.
-    from .scenario import Scenario
-
-    if not isinstance(scenario, Scenario):
-        raise TypeError(f"scenario must be a Scenario (got {type(scenario).__name__}); "
-                        f"use paper_scenario(), load_scenario(FILE) or get_scenario(NAME)")
-    return scenario
 
 
 def broadcast_shapes(**arrays):

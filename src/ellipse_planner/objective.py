@@ -39,9 +39,10 @@ from __future__ import annotations
 import numpy as np
 
 from .broad_phase import ChunkBroadPhase
-from .checks import check_scenario, nonneg_number, positive
+from .checks import nonneg_number, positive
 from .paths import SplinePath, resolve_path, time_grid
 from .safe_sets import get_safe_set
+from .scenario_model import check_scenario
 
 __all__ = ["COSTS", "SPEED_PENALTY", "Objective"]
 

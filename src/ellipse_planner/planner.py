@@ -56,12 +56,13 @@ from scipy.optimize import OptimizeResult
 
 from . import ga
 from .certify import certify, certify_best
-from .checks import check_count, check_rng, check_scenario, nonneg_number
+from .checks import check_count, check_rng, nonneg_number
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import BSplinePath, resolve_path
 from .refine import fit_to_samples, lattice_spacing, line_seed, refine, space_time_seed
 from .safe_sets import get_safe_set
+from .scenario_model import check_scenario
 
 __all__ = ["DEFAULT_MARGIN", "MODES", "plan"]
 

@@ -72,9 +72,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import check_count, check_rng, check_scenario, nonneg_number, real_array
+from .checks import check_count, check_rng, nonneg_number, real_array
 from .geometry import ellipse_signed_distance, in_uncertain_set
 from .paths import resolve_path, time_grid
+from .scenario_model import check_scenario
 
 __all__ = ["CHUNK_ELEMENTS", "CURVE_TOLERANCE", "MAX_CURVES", "MAX_RUNS", "PERTURBATIONS",
            "RobustnessResult", "nominal_scenario", "perturbations", "robustness",

@@ -36,10 +36,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..checks import check_count, check_scenario, nonneg_number, positive
+from ..checks import check_count, nonneg_number, positive
 from ..paths import resolve_path
 from ..planner import plan
 from ..safe_sets import safe_set_value
+from ..scenario_model import check_scenario
 
 __all__ = [
     "FACTORS",

@@ -1,0 +1,335 @@
+"""The scenario's domain model: moving uncertain ellipses and the planning problem (paper §3).
+
+:class:`Sinusoid` and :class:`Table` trajectories, :class:`Obstacle` (semi-axes, a nominal
+trajectory and an :mod:`uncertainty <ellipse_planner.uncertainty>` model), :class:`Scenario`
+(obstacles, domain, start, goal, horizon), the paper's example (:func:`paper_scenario`),
+:func:`with_uncertainty` and :func:`check_scenario`.  Reading and writing scenario files is
+:mod:`ellipse_planner.scenario`, which gathers this module's names too and documents the
+file schema.  This module imports only leaf modules (checks, geometry, uncertainty), so
+nothing imports back into it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .checks import MAX_MAGNITUDE, bound_number, nonneg
+from .geometry import uncertain_box
+from .uncertainty import Bounded, Uncertainty
+
+__all__ = [
+    "MAX_MAGNITUDE",
+    "Obstacle",
+    "Scenario",
+    "Sinusoid",
+    "Table",
+    "check_scenario",
+    "paper_scenario",
+    "with_uncertainty",
+]
+
+
+def _float_vector(name, values):
+    """A 1-d float array of finite numbers, for the programmatic constructors."""
+    arr = np.array(values, dtype=float)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be a 1-d sequence of numbers")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+def samples_problem(t):
+    """Why ``t`` cannot be sample times (as ``'must ...'`` text), or ``None``."""
+    if t.size < 2:
+        return f"needs at least 2 samples (got {t.size})"
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        i = int(bad[0])
+        return (f"must be strictly increasing (t[{i + 1}] = {float(t[i + 1])!r} "
+                f"after t[{i}] = {float(t[i])!r})")
+    return None
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """``c0 + sum_i A_i sin(omega_i t + phi_i)``, vectorized over ``t`` [s]."""
+
+    c0: float
+    terms: tuple[tuple[float, float, float], ...] = ()  # (A, omega [rad/s], phi [rad])
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        out = np.full(t.shape, float(self.c0))
+        for amp, omega, phi in self.terms:
+            out += amp * np.sin(omega * t + phi)
+        return out
+
+    def speed_bound(self):
+        """Upper bound on ``|d/dt|`` over all t: ``sum |A_i omega_i|``."""
+        return float(sum(abs(amp * omega) for amp, omega, _ in self.terms))
+
+
+@dataclass(frozen=True)
+class Table:
+    """A recorded trajectory: samples ``(t_i, v_i)`` interpolated linearly, vectorized over t.
+
+    Outside ``[t_0, t_last]`` the trajectory holds its end values (``np.interp``'s
+    behaviour): the obstacle rests at its first sample before ``t_0`` and at its last sample
+    after ``t_last``.
+
+    Parameters
+    ----------
+    t : sequence of float
+        Sample times [s], finite and strictly increasing, at least two.
+    values : sequence of float
+        Finite values at those times ([length] or [rad]), as many as ``t``.
+
+    Both are stored as tuples of floats, so tables compare equal and hash by value.
+    """
+
+    t: tuple[float, ...]
+    values: tuple[float, ...]
+    _t: np.ndarray = field(init=False, repr=False, compare=False)
+    _v: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        t = _float_vector("Table.t", self.t)
+        v = _float_vector("Table.values", self.values)
+        problem = samples_problem(t)
+        if problem:
+            raise ValueError(f"Table.t {problem}")
+        if v.size != t.size:
+            raise ValueError(f"Table.values must have as many entries as Table.t ({t.size}), "
+                             f"got {v.size}")
+        t.setflags(write=False)
+        v.setflags(write=False)
+        object.__setattr__(self, "t", tuple(t.tolist()))
+        object.__setattr__(self, "values", tuple(v.tolist()))
+        object.__setattr__(self, "_t", t)
+        object.__setattr__(self, "_v", v)
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        return np.asarray(np.interp(t, self._t, self._v), dtype=float).reshape(t.shape)
+
+    def speed_bound(self):
+        """Upper bound on ``|d/dt|`` over all t: the largest ``|slope|`` of a segment.
+
+        This is the Lipschitz constant of the interpolant: inside a segment the derivative
+        is that segment's slope, at a sample both one-sided derivatives are slopes of
+        adjacent segments, and outside the sample range the trajectory is at rest.  (It is
+        computed in floating point, so it is exact up to a few units in the last place.)
+        """
+        return float(np.max(np.abs(np.diff(self._v)) / np.diff(self._t)))
+
+
+@dataclass(frozen=True, init=False)
+class Obstacle:
+    """An elliptical obstacle moving along a nominal trajectory with bounded uncertainty.
+
+    ``Obstacle(name, a, b, x, y, theta, h=0, k=0, theta_bound=0)`` is the paper's obstacle
+    (§3): constant bounds, a :class:`~ellipse_planner.uncertainty.Bounded` model.  Give
+    ``uncertainty=`` instead for bounds that change with time (any
+    :class:`~ellipse_planner.uncertainty.Uncertainty`, e.g. ``Growing``); scalars given with a
+    ``Bounded`` model replace its fields (so ``dataclasses.replace(o, h=...)`` works).
+
+    Attributes
+    ----------
+    name : str
+    a, b : float
+        Semi-axes [length], ``a`` along the ellipse's own x-axis.
+    x, y, theta : Sinusoid or Table
+        Nominal centre [length] and rotation [rad] as functions of time [s].
+    uncertainty : Uncertainty
+        The bounds on the centre offset (world x, y) [length] and the rotation offset [rad]
+        at every time: :meth:`bounds` reads it.
+    h, k, theta_bound : float
+        (Properties.)  The constant bounds of a model whose bounds never change; reading them
+        on a model that changes with time raises ValueError, so that no consumer silently
+        takes one number for a bound that grows.
+    """
+
+    name: str
+    a: float
+    b: float
+    x: Sinusoid | Table
+    y: Sinusoid | Table
+    theta: Sinusoid | Table
+    uncertainty: Uncertainty
+
+    def __init__(self, name, a, b, x, y, theta, h=None, k=None, theta_bound=None,
+                 uncertainty=None):
+        scalars = {f: v for f, v in (("h", h), ("k", k), ("theta_bound", theta_bound))
+                   if v is not None}
+        for attr, value in scalars.items():
+            _bounded(f"{name}.{attr}", value)
+        if uncertainty is None:
+            uncertainty = Bounded(**scalars)
+        elif not isinstance(uncertainty, Uncertainty):
+            raise TypeError(f"{name}.uncertainty must be an Uncertainty model (got "
+                            f"{type(uncertainty).__name__})")
+        elif scalars:
+            if not isinstance(uncertainty, Bounded):
+                raise ValueError(f"{name}: its uncertainty is a {uncertainty.name!r} model; "
+                                 f"change its bounds through the model, not with "
+                                 f"{', '.join(scalars)}")
+            uncertainty = replace(uncertainty, **scalars)
+        for attr, value in (("name", name), ("a", a), ("b", b), ("x", x), ("y", y),
+                            ("theta", theta), ("uncertainty", uncertainty)):
+            object.__setattr__(self, attr, value)
+        for attr in ("a", "b"):
+            _bounded(f"{name}.{attr}", getattr(self, attr))
+
+    def _constant(self, attr):
+        u = self.uncertainty
+        if not u.constant:
+            raise ValueError(f"obstacle {self.name!r}: its {u.name!r} uncertainty changes with "
+                             f"time, so it has no single {attr}; use obstacle.bounds(t)")
+        return float(dict(zip(("h", "k", "theta_bound"), u.bounds(0.0), strict=True))[attr])
+
+    @property
+    def h(self):
+        """Constant bound on the centre offset along world x [length] (class docstring)."""
+        return self._constant("h")
+
+    @property
+    def k(self):
+        """Constant bound on the centre offset along world y [length] (class docstring)."""
+        return self._constant("k")
+
+    @property
+    def theta_bound(self):
+        """Constant bound on the rotation offset [rad] (class docstring)."""
+        return self._constant("theta_bound")
+
+    def nominal(self, t):
+        """Nominal centre and rotation at times ``t``: three arrays shaped like ``t``."""
+        return self.x(t), self.y(t), self.theta(t)
+
+    def bounds(self, t):
+        """``(h, k, theta_bound)`` at times ``t`` [s]: three arrays shaped like ``t``."""
+        return self.uncertainty.bounds(t)
+
+    def box(self, t):
+        """The paper's bounding box at times ``t`` (§3.1): ``(xc, yc, theta, a_rb, b_rb)``,
+        with the uncertainty bounds at those times."""
+        xc, yc, th = self.nominal(t)
+        if self.uncertainty.constant:
+            h, k, tb = self.h, self.k, self.theta_bound
+        else:
+            h, k, tb = self.bounds(np.asarray(t, dtype=float))
+        a_rb, b_rb = uncertain_box(self.a, self.b, th, h, k, tb)
+        return xc, yc, th, np.asarray(a_rb), np.asarray(b_rb)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Obstacles plus the planning problem's domain, start, goal and horizon.
+
+    ``meta`` (not compared) records where the scenario came from (``meta["source"]``: a file
+    path, ``"<dict>"`` or ``"paper"``) and, from a file, its optional ``name`` and
+    ``description``.
+    """
+
+    obstacles: tuple[Obstacle, ...]
+    domain: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)  # xmin, xmax, ymin, ymax
+    start: tuple[float, float] = (0.0, 0.0)
+    goal: tuple[float, float] = (1.0, 1.0)
+    horizon: float = 10.0  # t_expt [s]
+    meta: dict = field(default_factory=dict, compare=False)
+
+
+_PAPER_THETA_BOUND = float(np.deg2rad(10.0))  # this workbook's default Theta [rad]
+
+
+def _sin(c0, *terms):
+    return Sinusoid(float(c0), tuple((float(a), float(w), float(p)) for a, w, p in terms))
+
+
+def _bounded(name, value):
+    """``value`` as a float array, refusing NaN, negative, infinite and absurd entries
+    (above :data:`MAX_MAGNITUDE`) with a ValueError naming ``name``."""
+    arr = nonneg(name, value)
+    if (arr > MAX_MAGNITUDE).any():
+        raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} (got {value!r})")
+    return arr
+
+
+def paper_scenario(h=0.02, k=0.02, theta_bound=_PAPER_THETA_BOUND):
+    """The paper's five moving ellipses E1..E5 exactly as its §4.1 footnote gives them.
+
+    The paper does not state the uncertainty it used for its example; the defaults
+    ``h = k = 0.02`` and ``theta_bound = 10 deg`` are this workbook's choice.  The same
+    ``(h, k, theta_bound)`` applies to all five obstacles.
+
+    Parameters
+    ----------
+    h, k : float
+        Centre uncertainty along world x and y [length], >= 0.
+    theta_bound : float
+        Rotation uncertainty [rad], >= 0.
+
+    Raises
+    ------
+    ValueError
+        If ``h``, ``k`` or ``theta_bound`` is negative, NaN, infinite or above
+        :data:`MAX_MAGNITUDE` (the message names it).
+    """
+    unc = {name: bound_number(name, value)
+           for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))}
+    obstacles = (
+        Obstacle("E1", 0.12, 0.06, _sin(0.55, (1 / 20, 1, 0)), _sin(0.45, (1 / 20, 1, 0)),
+                 _sin(0.0, (1.5, 1.5, 0)), **unc),
+        Obstacle("E2", 0.04, 0.12, _sin(0.20, (1 / 20, 2, 0)), _sin(0.15, (1 / 20, 1, 0)),
+                 _sin(0.0, (1.5, 2.0, 0)), **unc),
+        Obstacle("E3", 0.04, 0.12, _sin(0.80, (1 / 20, 1, 0)), _sin(0.80, (1 / 20, 1, 0)),
+                 _sin(np.pi / 4, (1.5, 2.5, 0)), **unc),
+        Obstacle("E4", 0.12, 0.04, _sin(0.20, (1 / 20, 2, 0)), _sin(0.80, (1 / 20, 1, 0)),
+                 _sin(np.pi / 2, (1.5, 1.25, 0)), **unc),
+        Obstacle("E5", 0.12, 0.04, _sin(0.80, (1 / 20, 2, 0)), _sin(0.20, (1 / 20, 1, 0)),
+                 _sin(np.pi / 3, (1.0, 3.0, 0)), **unc),
+    )
+    return Scenario(obstacles=obstacles, meta={"source": "paper"})
+
+
+def with_uncertainty(scenario, *, h=None, k=None, theta_bound=None):
+    """The scenario with every obstacle's ``h``, ``k`` [length] and/or ``theta_bound`` [rad]
+    replaced by the given values (``None`` keeps each obstacle's own); the replaced values are
+    listed in ``meta["overrides"]``.  Raises ``ValueError`` naming a negative, NaN, infinite or
+    absurd (above :data:`MAX_MAGNITUDE`) value.
+
+    Constant bounds (the CLI's ``--h``, ``--k``, ``--theta-bound-deg``): an obstacle with a
+    :class:`~ellipse_planner.uncertainty.Bounded` model has the given fields replaced; one
+    with a model that changes with time gets a ``Bounded`` model when all three are given,
+    and a ValueError naming it otherwise (half a growing model and half a constant one is
+    neither)."""
+    overrides = {name: bound_number(name, value)
+                 for name, value in (("h", h), ("k", k), ("theta_bound", theta_bound))
+                 if value is not None}
+    if not overrides:
+        return scenario
+    obstacles = []
+    for o in scenario.obstacles:
+        if isinstance(o.uncertainty, Bounded):
+            obstacles.append(replace(o, uncertainty=replace(o.uncertainty, **overrides)))
+        elif len(overrides) == 3:
+            obstacles.append(replace(o, uncertainty=Bounded(**overrides)))
+        else:
+            missing = [n for n in ("h", "k", "theta_bound") if n not in overrides]
+            raise ValueError(f"obstacle {o.name!r} has a {o.uncertainty.name!r} uncertainty "
+                             f"model: to replace it by constant bounds give "
+                             f"{', '.join(missing)} too")
+    return replace(scenario, obstacles=tuple(obstacles),
+                   meta={**scenario.meta, "overrides": overrides})
+
+
+def check_scenario(scenario):
+    """``scenario`` itself if it is a :class:`Scenario`, else a TypeError saying how to get
+    one."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario (got {type(scenario).__name__}); "
+                        f"use paper_scenario(), load_scenario(FILE) or get_scenario(NAME)")
+    return scenario
