@@ -135,3 +135,20 @@ def test_no_certified_path_has_a_sample_inside_a_changing_set(case):
     for o in sc.obstacles:
         # the oracle: the set's margin function with each time's own bounds
         assert (safe_set_value(o, p[:, 0], p[:, 1], t, safe_set) <= 0).all(), o.name
+
+
+def test_certify_proves_any_window():
+    """The still disc that grows into the waiting robot from 9.99 s: clear on any window
+    that ends before, not on one that reaches it; a window before the family's start is the
+    robot standing at its start."""
+    sc = _goal_scene(Growing(h_rate=SIGMA))
+    assert certify(sc, X_LINE, path=PATH, window=(0.0, 9.98)).certified
+    assert certify(sc, X_LINE, path=PATH, window=(4.0, 9.9)).certified
+    late = certify(sc, X_LINE, path=PATH, window=(9.5, 10.0))
+    assert not late.certified and 9.989 < late.t_fail < 9.9901
+    later = PATH.starting(2.0, PATH.start, t_goal=7.0)
+    assert certify(sc, X_LINE, path=later, window=(-5.0, 9.0)).certified
+    with pytest.raises(ValueError, match="t0 < t1"):
+        certify(sc, X_LINE, path=PATH, window=(3.0, 3.0))
+    with pytest.raises(ValueError, match="two finite times"):
+        certify(sc, X_LINE, path=PATH, window=(0.0, np.inf))

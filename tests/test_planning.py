@@ -219,3 +219,60 @@ def test_seed_none_runs_the_minimizer_as_the_planner_and_fun_follows_cost():
     assert res.cost == "length" and res.fun == res.path_length  # no norm term, no CF
     paper_fun = Objective(sc, get_path("bspline", sc), cost="paper")(res.x[None])[0]
     assert paper_fun > res.fun + 1.0  # what the docstring used to promise is another number
+
+
+def _first_plan():
+    """A fixed-arrival cubic plan on the paper's scene (7 s), still moving at 3 s."""
+    from ellipse_planner.paths import get_path
+
+    sc = paper_scenario()
+    fam = get_path("bspline", sc, free_arrival=False)
+    return sc, fam, plan(sc, path=fam, v_max=1.5, rng=0)
+
+
+def test_replanning_from_three_seconds_joins_with_continuous_velocity():
+    """Issue 20, Done when: plan from t0 = 3 s mid-path with the executed path's position
+    and velocity; the new path joins it with continuous velocity and is certified on
+    [3, 10] s (its window), not only from 0."""
+    sc, fam, first = _first_plan()
+    assert first.certified and first.t_goal == 7.0
+    p = first.path.positions(first.x[None], [3.0])[0, 0]
+    v = first.path.velocities(first.x[None], [3.0])[0, 0]
+    assert np.hypot(*v) > 0.05  # mid-path: the robot is moving at 3 s
+    res = plan(sc, path=fam, v_max=1.5, rng=1, window=(3.0, 10.0), start=p, start_velocity=v)
+    assert res.certified and res.window == (3.0, 10.0) and "[3, 10] s" in res.message
+    assert res.path.t0 == 3.0 and res.t_goal == 7.0
+    joint_p = res.path.positions(res.x[None], [3.0])[0, 0]
+    joint_v = res.path.velocities(res.x[None], [3.0])[0, 0]
+    np.testing.assert_array_equal(joint_p, p)
+    np.testing.assert_allclose(joint_v, v, rtol=0, atol=1e-12)
+    cert = certify(sc, res.x, path=res.path, window=(3.0, 10.0), v_max=1.5)
+    assert cert.certified and cert.clearance > 0
+    # and it reaches the goal, then waits there
+    np.testing.assert_allclose(res.path.positions(res.x[None], [7.0, 10.0])[0],
+                               [sc.goal, sc.goal], rtol=0, atol=1e-12)
+
+
+def test_free_terminal_ends_anywhere_and_prices_the_distance_left():
+    sc, fam, first = _first_plan()
+    p = first.path.positions(first.x[None], [3.0])[0, 0]
+    v = first.path.velocities(first.x[None], [3.0])[0, 0]
+    res = plan(sc, path=fam, v_max=1.5, rng=1, window=(3.0, 5.0), start=p, start_velocity=v,
+               terminal="free")
+    assert res.certified and res.path.terminal == "free" and res.t_goal == 5.0
+    end = res.path.end_points(res.x[None])[0]
+    left = float(np.hypot(*(np.asarray(sc.goal) - end)))
+    assert left < float(np.hypot(*(np.asarray(sc.goal) - p))) - 0.1  # it made progress
+    assert res.fun == pytest.approx(res.path_length + left, rel=1e-12)
+    np.testing.assert_allclose(res.path.velocities(res.x[None], [3.0])[0, 0], v, atol=1e-12)
+    assert certify(sc, res.x, path=res.path, window=(3.0, 5.0)).certified
+
+
+def test_plans_from_another_moment_need_a_family_that_can_start_then():
+    sc = paper_scenario()
+    with pytest.raises(ValueError, match="SplinePath starts at t = 0"):
+        plan(sc, window=(3.0, 10.0), max_generations=2)
+    with pytest.raises(ValueError, match="window must have 0 <= t0 < t_end"):
+        plan(sc, window=(5.0, 4.0))
+    with pytest.raises(ValueError, match="after the scenario's horizon"):
+        plan(sc, window=(0.0, 11.0))

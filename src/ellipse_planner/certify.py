@@ -2,7 +2,7 @@
 
 The paper checks the obstacle function only at time samples.  Paths that minimise length
 graze the boxes, and between two samples they can cut through a corner.  :func:`certify`
-proves a path clear of every box on the whole interval ``[0, horizon]`` (the path to
+proves a path clear of every box on a whole interval, ``[0, horizon]`` by default (the path to
 ``t_goal`` and the wait at the goal until the scenario's horizon), or returns the first time
 it cannot.
 
@@ -65,7 +65,7 @@ class Certificate(NamedTuple):
     Attributes
     ----------
     certified : bool
-        True when the path is proved clear of every safe set on ``[0, horizon]``.
+        True when the path is proved clear of every safe set on the whole window.
     t_fail : float or None
         First time [s] from which the path cannot be proved clear (to within ``min_step``):
         every earlier instant is proved clear.
@@ -119,8 +119,9 @@ class Certificate(NamedTuple):
 
 
 def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
-            max_evaluations=2_000_000, safe_set="box", v_max=None):
-    """Prove a path collision-free against the scenario's safe sets on ``[0, horizon]``.
+            max_evaluations=2_000_000, safe_set="box", v_max=None, window=None):
+    """Prove a path collision-free against the scenario's safe sets on a time window
+    (default ``[t0, horizon]``, ``t0`` the family's start, 0 unless started later).
 
     Parameters
     ----------
@@ -146,6 +147,10 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     v_max : float, optional
         Speed limit [length/s]: a path whose speed bound (the family's ``speed_bound``, valid
         on the whole interval) exceeds it is not certified (reason ``"speed limit"``).
+    window : (float, float), optional
+        ``(t0, t1)`` [s], ``t0 < t1``: prove the path clear on this interval, any part of it
+        before the family's start (where the robot stands at its start), while it moves, or
+        during the wait at its end.  Default ``(path.t0, scenario.horizon)``.
 
     Returns
     -------
@@ -179,11 +184,12 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
                          f"(got {speeds[i]!r})")
     if not obstacles:
         return Certificate(True, None, None, "certified", np.inf, 0, v_path, v_lim)
-    # The path to t_goal, then (if the horizon is later) the wait at the goal, where the
-    # robot is still.
-    pieces = [(0.0, path.t_goal, v_path)]
-    if scenario.horizon > path.t_goal:
-        pieces.append((path.t_goal, float(scenario.horizon), 0.0))
+    # The window cut into the wait at the start (before the family's t0), the path to
+    # t_goal, then the wait at its end, where the robot is still.
+    w0, w1 = _window(window, path, scenario)
+    pieces = [(max(lo, w0), min(hi, w1), v) for lo, hi, v in
+              ((-np.inf, path.t0, 0.0), (path.t0, path.t_goal, v_path),
+               (path.t_goal, np.inf, 0.0)) if max(lo, w0) < min(hi, w1)]
     lo, hi, v_rob, who = [], [], [], []
     room = max_evaluations  # what the first round may evaluate
     for t0, t1, v in pieces:
@@ -267,6 +273,20 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     return Certificate(True, None, None, "certified", clearance, evaluations, v_path, v_lim)
 
 
+def _window(window, path, scenario):
+    """The window ``(t0, t1)`` [s] to prove: the given one, checked, or the default."""
+    if window is None:
+        t0, t1 = float(path.t0), float(scenario.horizon)
+    else:
+        w = real_array("window", window)
+        if w.shape != (2,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"window must be (t0, t1), two finite times [s] (got {window!r})")
+        t0, t1 = float(w[0]), float(w[1])
+    if not t0 < t1:
+        raise ValueError(f"window must have t0 < t1 (got t0 = {t0:g}, t1 = {t1:g} s)")
+    return t0, t1
+
+
 def _enters(t_fail, t_inside, i, undecided, min_step):
     """Whether obstacle ``i``'s undecided steps run without a gap from ``t_fail`` to where the
     path is proved inside (at ``t_inside``): the path enters the set there.
@@ -343,6 +363,7 @@ def certify_best(scenario, candidates, candidate_fun, objective, *, n_certify=10
     _, first = np.unique(pop, axis=0, return_index=True)
     for cand in pop[np.sort(first)][:n_certify]:
         c = certify(scenario, cand, path=objective.path, safe_set=objective.safe_set,
+                    window=(objective.path.t0, getattr(objective, "t_end", scenario.horizon)),
                     v_max=v_max)
         if c.certified:
             return cand, c

@@ -40,7 +40,7 @@ import numpy as np
 
 from .broad_phase import ChunkBroadPhase
 from .checks import nonneg_number, positive
-from .paths import SplinePath, resolve_path, time_grid
+from .paths import resolve_path, time_grid
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
 
@@ -83,14 +83,21 @@ class Objective:
         Remember each path's CF (keyed by ``x`` bit for bit, up to 65536 paths): a GA
         evaluates many children equal to earlier individuals.  False computes every call
         afresh (for timing the computation itself).
+    t_end : float, optional
+        End of the planning window [s] (default the scenario's horizon); it starts at the
+        family's ``t0`` (0 unless the family was started later, :meth:`PathFamily.starting`).
 
     Attributes
     ----------
     t : ndarray (T,)
-        The sample times [s] on ``[0, t_goal]``.
+        The sample times [s] on ``[t0, t_goal]``: ``t0 + time_grid(t_goal - t0, dt)``.
     t_wait : ndarray
-        The samples [s] after ``t_goal`` up to the scenario's horizon, where the robot waits
-        at the goal.
+        The samples [s] after ``t_goal`` up to ``t_end``, where the robot waits at the goal.
+    cost_to_go : bool
+        For a family with a free terminal (``path.terminal == "free"``: the plan ends where
+        the window ends, anywhere): the fitness adds the straight-line distance [length]
+        from the path's end to the goal (divided by ``v_max`` [s] for the cost ``"time"``),
+        a lower bound on what is left to travel.
     wait_collisions : int
         How many of them are inside a safe set (added to every path's CF).
 
@@ -100,22 +107,36 @@ class Objective:
     """
 
     def __init__(self, scenario, path=None, *, dt=0.01, margin=0.0, safe_set="box", cost=None,
-                 v_max=None, cache=True):
+                 v_max=None, cache=True, t_end=None):
         scenario = check_scenario(scenario)
         path = resolve_path(scenario, path)
         margin = nonneg_number("margin", margin)
         self.scenario, self.path, self.margin = scenario, path, margin
         if cost is None:
-            cost = "paper" if isinstance(path, SplinePath) else "length"
+            cost = path.default_cost
         if cost not in COSTS:
             raise ValueError(f"cost must be one of {COSTS} (got {cost!r})")
         self.cost = cost
         self.v_max = None if v_max is None else positive("v_max", v_max)
         self.safe_set = get_safe_set(safe_set)
-        self.t = time_grid(path.t_goal, dt)  # [s]
+        t0 = float(path.t0)
+        t_end = scenario.horizon if t_end is None else positive("t_end", t_end)
+        if path.t_goal > t_end * (1 + 1e-12):
+            raise ValueError(f"the path family arrives at t_goal = {path.t_goal:g} s, after "
+                             f"the window's end t_end = {t_end:g} s")
+        self.t_end = float(t_end)
+        self.t = t0 + time_grid(path.t_goal - t0, dt)  # [s]
         self.dt = float(dt)
-        full = time_grid(scenario.horizon, dt)
+        full = t0 + time_grid(self.t_end - t0, dt)
         self.t_wait = full[full > path.t_goal]
+        self.cost_to_go = path.terminal == "free"
+        if self.cost_to_go and self.t_wait.size:
+            raise ValueError(f"a free terminal ends the plan where the window ends: give the "
+                             f"family t_goal = t_end ({self.t_end:g} s; got "
+                             f"{path.t_goal:g} s)")
+        if self.cost_to_go and cost == "time" and self.v_max is None:
+            raise ValueError("a free terminal with cost 'time' needs v_max: the cost-to-go is "
+                             "the distance left over v_max")
         T = self.t.size
         self.n_chunks = -(-T // _CHUNK)
         pad = self.n_chunks * _CHUNK - T
@@ -370,7 +391,16 @@ class Objective:
             fit = length() + cf
         else:
             fit = self.path.arrival_time(x) + cf
+        if self.cost_to_go:
+            fit = fit + self.distance_to_go(x) / (self.v_max if self.cost == "time" else 1.0)
         return fit + self.speed_penalty(x)
+
+    def distance_to_go(self, x):
+        """Straight-line distance [length] from each path's end to the goal ``(P,)`` (zero for
+        a family that ends at the goal)."""
+        end = self.path.end_points(self.path.check_x(x))
+        goal = np.asarray(self.scenario.goal, dtype=float)
+        return np.hypot(end[:, 0] - goal[0], end[:, 1] - goal[1])
 
     def speed_penalty(self, x):
         """``0`` within ``v_max``, else ``1 + SPEED_PENALTY * (speed bound - v_max)`` ``(P,)``."""

@@ -105,6 +105,34 @@ class PathFamily(abc.ABC):
     goal: np.ndarray
     n_free: int
     t_goal: float
+    #: The start time [s]: the path is at ``start`` at ``t0`` (and, for the samples and the
+    #: certificate, before it).  Families that cannot start later keep 0.
+    t0 = 0.0
+    #: The velocity at ``t0`` [length/s] the path must join (``None``: free).
+    start_velocity = None
+    #: ``"goal"``: every path ends at ``goal`` and waits there; ``"free"``: the end point is
+    #: a decision variable and a cost-to-go prices the distance left (:meth:`end_points`).
+    terminal = "goal"
+    #: The local refinement and the space-time lattice (:mod:`ellipse_planner.refine`) can
+    #: work on this family: what ``plan``'s seed stage asks, instead of testing a class.
+    supports_refinement = False
+    #: The objective's cost when none is asked for (:data:`~ellipse_planner.objective.COSTS`).
+    default_cost = "length"
+
+    def starting(self, t0, start, start_velocity=None, *, terminal=None, t_goal=None):
+        """The same family started at time ``t0`` [s] from ``start`` [length] with
+        ``start_velocity`` [length/s], arriving by ``t_goal`` (default its own), for
+        replanning; families that cannot raise ValueError saying so."""
+        if float(t0) == self.t0 and start_velocity is None and terminal in (None, "goal") \
+                and t_goal in (None, self.t_goal) \
+                and np.array_equal(np.asarray(start, dtype=float), self.start):
+            return self
+        raise ValueError(f"{type(self).__name__} starts at t = 0 from its start at rest and "
+                         f"ends at the goal: use BSplinePath to plan from another moment")
+
+    def end_points(self, x):
+        """Where each path ends ``(P, 2)`` [length]: the goal unless ``terminal == "free"``."""
+        return np.broadcast_to(self.goal, (self.check_x(x).shape[0], 2))
 
     @abc.abstractmethod
     def bounds(self, domain):
@@ -175,6 +203,8 @@ class SplinePath(PathFamily):
     n_free : int
         Free parameters per path, ``2 (N - 1)``; layout ``[x coefficients..., y coefficients...]``.
     """
+
+    default_cost = "paper"  # the paper's PL + CF + ||x|| (§4)
 
     def __init__(self, knots=(0.0, 2.0, 4.0, 6.0, 8.0, 10.0), order=2, start=(0.0, 0.0),
                  goal=(1.0, 1.0), t_goal=None):
@@ -443,7 +473,8 @@ class BSplinePath(PathFamily):
     """
 
     def __init__(self, order=4, control_points=6, *, start=(0.0, 0.0), goal=(1.0, 1.0),
-                 t_goal=7.0, free_arrival=False, t_min=None):
+                 t_goal=7.0, free_arrival=False, t_min=None, t0=0.0, start_velocity=None,
+                 terminal="goal"):
         if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 2:
             raise ValueError(f"order must be an integer >= 2 (got {order!r}; order 1 would "
                              f"jump between control points)")
@@ -460,17 +491,38 @@ class BSplinePath(PathFamily):
         for name, pt in (("start", self.start), ("goal", self.goal)):
             if pt.shape != (2,) or not np.all(np.isfinite(pt)):
                 raise ValueError(f"{name} must be a finite (x, y) pair (got {pt!r})")
-        if not (np.isfinite(t_goal) and t_goal > 0):
-            raise ValueError(f"t_goal must be a finite time > 0 [s] (got {t_goal!r})")
+        t0 = float(t0)
+        if not np.isfinite(t0):
+            raise ValueError(f"t0 must be a finite time [s] (got {t0!r})")
+        if not (np.isfinite(t_goal) and t_goal > t0):
+            raise ValueError(f"t_goal must be a finite time > t0 = {t0:g} [s] (got {t_goal!r})")
+        self.t0 = t0
         self.t_goal = float(t_goal)
         self.free_arrival = bool(free_arrival)
-        self.t_min = self.t_goal / 20 if t_min is None else float(t_min)
-        if self.free_arrival and not 0 < self.t_min < self.t_goal:
-            raise ValueError(f"t_min must be in (0, t_goal = {self.t_goal:g}) s (got {t_min!r})")
+        self.t_min = t0 + (self.t_goal - t0) / 20 if t_min is None else float(t_min)
+        if self.free_arrival and not t0 < self.t_min < self.t_goal:
+            raise ValueError(f"t_min must be in (t0 = {t0:g}, t_goal = {self.t_goal:g}) s "
+                             f"(got {t_min!r})")
+        if start_velocity is not None:
+            start_velocity = np.asarray(start_velocity, dtype=float)
+            if start_velocity.shape != (2,) or not np.all(np.isfinite(start_velocity)):
+                raise ValueError(f"start_velocity must be a finite (vx, vy) pair [length/s] "
+                                 f"(got {start_velocity!r})")
+        self.start_velocity = start_velocity
+        if terminal not in ("goal", "free"):
+            raise ValueError(f"terminal must be 'goal' or 'free' (got {terminal!r})")
+        self.terminal = terminal
+        # The control points that are decision variables: P_1 follows from a start velocity,
+        # the last one is free only with a free terminal.
+        self._first = 1 if start_velocity is None else 2
+        self._last = n - 2 if terminal == "goal" else n - 1
+        if self._last < self._first:
+            raise ValueError(f"control_points = {n} leaves no free control point with a start "
+                             f"velocity and the goal fixed: use at least 4")
         order = self.order
         inner = np.linspace(0.0, 1.0, n - order + 2)[1:-1]
         self.knots = np.r_[np.zeros(order), inner, np.ones(order)]  # in normalised time s = t / T
-        self.n_free = 2 * (n - 2) + int(self.free_arrival)
+        self.n_free = 2 * (self._last - self._first + 1) + int(self.free_arrival)
         # Per knot span, the ``order`` basis functions that are non-zero there as polynomials of the
         # offset into the span: a fast evaluation at any times (:func:`_span_polynomials`).
         self._breaks = np.unique(self.knots)
@@ -499,11 +551,38 @@ class BSplinePath(PathFamily):
         self._hess_index = np.r_[(rows * (2 * n) + cols).ravel(),
                                  (cols * (2 * n) + rows)[:, self._speed_mirror].ravel()]
 
+    @property
+    def supports_refinement(self):
+        """The refinement and the lattice plan from t = 0, from rest, to the goal."""
+        return self.t0 == 0.0 and self.start_velocity is None and self.terminal == "goal"
+
+    def starting(self, t0, start, start_velocity=None, *, terminal=None, t_goal=None):
+        """The same family (order, control points, timing) started at ``t0`` [s] from
+        ``start`` with ``start_velocity``: the second control point then follows from the
+        velocity (``P_1 = P_0 + v0 D / c_0``, ``D`` the duration), so a replanned path joins
+        the executed one with continuous velocity.  ``t_goal`` (absolute, the arrival or
+        its bound) defaults to the family's, ``terminal`` too; a free arrival's lower bound
+        is kept when it is after ``t0``."""
+        t0 = float(t0)
+        t_goal = self.t_goal if t_goal is None else float(t_goal)
+        t_min = None
+        if self.free_arrival and t0 < self.t_min < t_goal:
+            t_min = self.t_min
+        return BSplinePath(self.order, self.n_control, start=start, goal=self.goal,
+                           t_goal=t_goal, free_arrival=self.free_arrival, t_min=t_min,
+                           t0=t0, start_velocity=start_velocity,
+                           terminal=self.terminal if terminal is None else terminal)
+
     def __repr__(self):
         timing = (f"arrival in [{self.t_min:g}, {self.t_goal:g}] s" if self.free_arrival
                   else f"arrival at {self.t_goal:g} s")
+        more = "" if self.t0 == 0.0 else f", t0={self.t0:g}"
+        if self.start_velocity is not None:
+            more += f", start_velocity={tuple(self.start_velocity.tolist())}"
+        if self.terminal != "goal":
+            more += f", terminal={self.terminal!r}"
         return (f"BSplinePath(order={self.order}, control_points={self.n_control}, {timing}, "
-                f"start={tuple(self.start.tolist())}, goal={tuple(self.goal.tolist())})")
+                f"start={tuple(self.start.tolist())}, goal={tuple(self.goal.tolist())}{more})")
 
     def _local(self, s):
         """First non-zero basis index ``(S,)`` and the ``order`` values ``(S, order)`` at ``s``."""
@@ -605,22 +684,35 @@ class BSplinePath(PathFamily):
         return total, grad.reshape(n, 2), hess.reshape(n, 2, n, 2)
 
     def bounds(self, domain):
-        """Interior control points inside the domain; ``T`` in ``[t_min, t_goal]``."""
+        """Free control points inside the domain; the arrival in ``[t_min, t_goal]``."""
         xmin, xmax, ymin, ymax = domain
-        m = self.n_control - 2
+        m = self._last - self._first + 1
         out = [(xmin, xmax)] * m + [(ymin, ymax)] * m
         if self.free_arrival:
             out.append((self.t_min, self.t_goal))
         return out
 
     def control_polygon(self, x):
-        """All control points ``(P, n, 2)`` [length], start and goal included."""
+        """All control points ``(P, n, 2)`` [length], start and goal included (and the one a
+        start velocity sets)."""
         x = self.check_x(x)
-        m = self.n_control - 2
-        inner = np.stack([x[:, :m], x[:, m:2 * m]], axis=-1)  # (P, m, 2)
-        ends = np.broadcast_to(self.start, (x.shape[0], 1, 2)), \
-            np.broadcast_to(self.goal, (x.shape[0], 1, 2))
-        return np.concatenate([ends[0], inner, ends[1]], axis=1)
+        m = self._last - self._first + 1
+        free = np.stack([x[:, :m], x[:, m:2 * m]], axis=-1)  # (P, m, 2)
+        P = x.shape[0]
+        parts = [np.broadcast_to(self.start, (P, 1, 2))]
+        if self.start_velocity is not None:  # p'(t0) = c_0 (P_1 - P_0) / D
+            D = self.arrival_time(x) - self.t0
+            c0 = self.derivative_factors()[0]
+            parts.append((self.start + self.start_velocity * (D / c0)[:, None])[:, None, :])
+        parts.append(free)
+        if self.terminal == "goal":
+            parts.append(np.broadcast_to(self.goal, (P, 1, 2)))
+        return np.concatenate(parts, axis=1)
+
+    def end_points(self, x):
+        if self.terminal == "goal":
+            return super().end_points(x)
+        return self.control_polygon(x)[:, -1]
 
     def arrival_time(self, x):
         x = self.check_x(x)
@@ -630,7 +722,7 @@ class BSplinePath(PathFamily):
         """The basis at times ``t`` when the arrival is fixed; ``None`` when it is free."""
         if self.free_arrival:
             return None
-        return self._basis(np.asarray(t, dtype=float) / self.t_goal)
+        return self._basis((np.asarray(t, dtype=float) - self.t0) / (self.t_goal - self.t0))
 
     def coefficients(self, x):
         """Offsets of the control points from the start ``(P, 2, n)`` (``linear_basis``)."""
@@ -640,27 +732,45 @@ class BSplinePath(PathFamily):
         pts = self.control_polygon(x)  # (P, n, 2)
         t = np.asarray(t, dtype=float).ravel()
         if not self.free_arrival:
-            return np.einsum("tn,pna->pta", self._basis(t / self.t_goal), pts)
-        T = self.arrival_time(x)
+            s = (t - self.t0) / (self.t_goal - self.t0)
+            return np.einsum("tn,pna->pta", self._basis(s), pts)
+        T = self.arrival_time(x) - self.t0  # the durations [s]
         # Each path is a polynomial in the offset u into each knot span: coefficients
         # A[p, j, m] = sum_l C[j, m, l] P[p, j + l] (P, J, k, 2), then Horner's rule per sample.
         order, spans = self.order, self._poly.shape[0]
         local = pts[:, np.arange(spans)[:, None] + np.arange(order)]  # (P, J, order, 2)
         coef = np.einsum("jml,pjla->pjma", self._poly, local).reshape(-1, order, 2)
-        sn = np.clip((t[None, :] / T[:, None]).ravel(), 0.0, 1.0)
+        sn = np.clip(((t[None, :] - self.t0) / T[:, None]).ravel(), 0.0, 1.0)
         j = np.clip(np.searchsorted(self._breaks, sn, side="right") - 1, 0, spans - 1)
         u = (sn - self._breaks[j])[:, None]
         a = coef[np.repeat(np.arange(pts.shape[0]) * spans, t.size) + j]  # (P T, order, 2)
         out = a[:, -1]
         for m in range(order - 2, -1, -1):
             out = out * u + a[:, m]
-        out[sn >= 1.0] = self.goal  # waiting: exactly the goal, not a rounding of it
+        # waiting: exactly the end point, not a rounding of it
+        out[sn >= 1.0] = np.repeat(pts[:, -1], t.size, axis=0)[sn >= 1.0]
         return out.reshape(pts.shape[0], t.size, 2)
+
+    def velocities(self, x, t):
+        """Velocities ``(P, T, 2)`` [length/s] of the paths ``x`` at times ``t`` [s]: zero
+        before ``t0`` and after the arrival (the robot stands), ``d/dt`` in between (the
+        one-sided value from the right at ``t0``, so that a path started there with this
+        velocity joins it continuously)."""
+        pts = self.control_polygon(x)  # (P, n, 2)
+        t = np.asarray(t, dtype=float).ravel()
+        D = self.arrival_time(x) - self.t0  # (P,) [s]
+        s = (t[None, :] - self.t0) / D[:, None]  # (P, T)
+        out = np.empty((pts.shape[0], t.size, 2))
+        for p in range(pts.shape[0]):
+            d = self.basis_derivative_at(s[p]) @ pts[p]  # (T, 2) [length / unit s]
+            moving = (s[p] >= 0.0) & (s[p] < 1.0)
+            out[p] = np.where(moving[:, None], d / D[p], 0.0)
+        return out
 
     def derivative_control_points(self, x):
         """Control points of the velocity ``(P, n - 1, 2)`` [length/s] (class Notes)."""
         q = self.derivative_factors()[None, :, None] * np.diff(self.control_polygon(x), axis=1)
-        return q / self.arrival_time(x)[:, None, None]
+        return q / (self.arrival_time(x) - self.t0)[:, None, None]
 
     def speed_bound(self, x):
         """``max_i |Q_i|``: a bound on the speed over the whole interval [length/s]."""

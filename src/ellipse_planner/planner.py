@@ -56,10 +56,10 @@ from scipy.optimize import OptimizeResult
 
 from . import ga
 from .certify import certify, certify_best
-from .checks import check_count, check_rng, nonneg_number
+from .checks import check_count, check_rng, nonneg_number, positive, real_array
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
-from .paths import BSplinePath, resolve_path
+from .paths import resolve_path
 from .refine import fit_to_samples, lattice_spacing, line_seed, refine, space_time_seed
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
@@ -225,9 +225,43 @@ def _fallback(scenario, obj, fmin, gen, options, n_certify, v_max, budget, progr
     return chosen, cert, res
 
 
+def _window(window, scenario, dt):
+    """``(t0, t_end, dt)`` from ``plan``'s ``window`` (module docstring of ``plan``)."""
+    if window is None:
+        return 0.0, float(scenario.horizon), dt
+    w = tuple(window) if isinstance(window, tuple | list | np.ndarray) else None
+    if w is None or len(w) not in (2, 3):
+        raise ValueError(f"window must be (t0, t_end) or (t0, t_end, dt) [s] (got {window!r})")
+    t0 = float(real_array("window t0", w[0]))
+    t_end = float(real_array("window t_end", w[1]))
+    if not (np.isfinite(t0) and np.isfinite(t_end) and 0 <= t0 < t_end):
+        raise ValueError(f"window must have 0 <= t0 < t_end, finite (got {window!r})")
+    if t_end > scenario.horizon * (1 + 1e-12):
+        raise ValueError(f"window ends at {t_end:g} s, after the scenario's horizon "
+                         f"({scenario.horizon:g} s)")
+    return t0, t_end, (dt if len(w) == 2 else positive("window dt", w[2]))
+
+
+def _started(path, scenario, t0, t_end, start, start_velocity, terminal):
+    """The family started at ``t0`` from ``start`` with ``start_velocity``, arriving by
+    ``t_end`` (exactly at ``t_end`` with a free terminal)."""
+    start = scenario.start if start is None else start
+    terminal = path.terminal if terminal is None else terminal
+    if not (terminal == "goal" and path.t0 < path.t_goal <= t_end and path.t_goal > t0):
+        t_goal = t_end
+    else:
+        t_goal = path.t_goal
+    started = path.starting(t0, start, start_velocity, terminal=terminal, t_goal=t_goal)
+    if started.t_goal > t_end * (1 + 1e-12):
+        raise ValueError(f"the family arrives at {started.t_goal:g} s, after the window's end "
+                         f"({t_end:g} s)")
+    return started
+
+
 def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=None,
          max_attempts=3, n_certify=10, safe_set="box", n_starts=1, minimizer="ga",
-         cost=None, v_max=None, seed="lattice", time_budget=None, progress=None, **options):
+         cost=None, v_max=None, seed="lattice", time_budget=None, progress=None, window=None,
+         start=None, start_velocity=None, terminal=None, **options):
     """Plan a path through the scenario's moving uncertain ellipses (paper §4).
 
     Parameters
@@ -292,6 +326,24 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     progress : callable, optional
         ``progress(message)`` is called when the fallback starts and about once a second
         while it runs (the command line prints these to stderr).
+    window : (t0, t_end) or (t0, t_end, dt), optional
+        Plan from the moment ``t0`` [s] to ``t_end`` (default ``(0, horizon)``), with the
+        sample step ``dt`` (default ``dt`` above): the family is started at ``t0``
+        (:meth:`~ellipse_planner.paths.PathFamily.starting`), the objective samples
+        ``[t0, t_end]`` and the certificate proves it.  A family that cannot start later
+        (the paper's) refuses ``t0 != 0``.
+    start : (float, float), optional
+        Where the robot is at ``t0`` [length] (default the scenario's start).
+    start_velocity : (float, float), optional
+        Its velocity there [length/s], which the path then joins continuously (for a
+        :class:`~ellipse_planner.paths.BSplinePath`, the second control point follows from
+        it).
+    terminal : {"goal", "free"}, optional
+        ``"goal"`` (default): reach the goal by ``t_end`` and wait there (the wait is
+        checked); ``"free"``: end anywhere at ``t_end``, the fitness adding the distance
+        left to the goal (the objective's ``cost_to_go``), for a horizon that ends before
+        the goal can be reached.  The smooth pipeline's seed stage needs a plan from rest at
+        ``t = 0`` to the goal over the whole horizon; other plans run the minimizer.
     **options
         Passed to the minimizer (for the GA: ``population_size``, ``elite_count``,
         ``crossover_fraction``, ``mutation``, ``max_generations``,
@@ -328,9 +380,16 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     max_attempts = check_count("max_attempts", max_attempts, 1)
     n_certify = check_count("n_certify", n_certify, 1)
     path = resolve_path(scenario, path)
-    base_obj = Objective(scenario, path, dt=dt, safe_set=safe_set, cost=cost, v_max=v_max)
+    t0, t_end, dt = _window(window, scenario, dt)
+    if window is not None or start is not None or start_velocity is not None \
+            or terminal is not None:
+        path = _started(path, scenario, t0, t_end, start, start_velocity, terminal)
+    base_obj = Objective(scenario, path, dt=dt, safe_set=safe_set, cost=cost, v_max=v_max,
+                         t_end=t_end)
     cost, v_max = base_obj.cost, base_obj.v_max
-    refined = isinstance(path, BSplinePath) and cost != "paper" and mode == "certified"
+    window = (path.t0, t_end)
+    refined = (path.supports_refinement and cost != "paper" and mode == "certified"
+               and t_end == scenario.horizon)
     if seed not in (None, "lattice"):
         raise ValueError(f"seed must be 'lattice' or None (got {seed!r})")
     budget = FALLBACK_BUDGET if time_budget is None else nonneg_number("time_budget",
@@ -351,7 +410,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     def objective_at(m):
         if m not in objectives:
             objectives[m] = Objective(scenario, path, dt=dt, margin=m, safe_set=safe_set,
-                                      cost=cost, v_max=v_max)
+                                      cost=cost, v_max=v_max, t_end=t_end)
         return objectives[m]
 
     fallback_runs = 0
@@ -390,7 +449,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
             nfev += int(getattr(res, "nfev", 0))
             if mode == "paper":
                 chosen = res.x
-                cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max)
+                cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max,
+                               window=window)
                 break
             chosen, cert = certify_best(scenario, *result_population(res), obj,
                                         n_certify=n_certify, v_max=v_max)
@@ -399,7 +459,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
             m *= 2.0
         if chosen is None:  # certified mode, nothing passed: report the best sampled path
             chosen = res.x
-            cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max)
+            cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max,
+                           window=window)
         key = (not cert.certified, float(paper_obj(np.asarray(chosen)[None])[0]))
         start_funs.append(np.inf if key[0] else key[1])
         if best is None or key < best[0]:
@@ -421,7 +482,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     else:
         detail = f"{name}: " + getattr(res, "message", "")
     if success:
-        message = (f"certified collision-free on [0, {scenario.horizon:g}] s "
+        message = (f"certified collision-free on [{window[0]:g}, {window[1]:g}] s "
                    f"(clearance >= {cert.clearance:.2g}); {detail}")
     elif mode == "paper":
         message = ("paper mode: the sampled check "
@@ -438,6 +499,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         certificate=cert, sample_collision_free=sample_ok, nit=nit, nfev=nfev,
         success=success, message=message, history=getattr(res, "history", None), margin=m,
         mode=mode, safe_set=safe_set.name, minimizer=name, cost=cost, v_max=v_max,
+        path=path, window=window,
         n_starts=n_starts,
         start_funs=np.array(start_funs), attempts=runs,
         fallback=seed == "lattice" and fallback_runs > 0,

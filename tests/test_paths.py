@@ -1,0 +1,93 @@
+"""Path families started at any moment (issue 20, item 3): a clamped B-spline from
+``(t0, position, velocity)``, with the goal or a free end, mirrors :mod:`ellipse_planner.paths`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ellipse_planner.paths import BSplinePath, SplinePath
+
+coord = st.floats(-1.0, 2.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 6), st.integers(0, 4), st.floats(0.0, 20.0), st.floats(0.5, 10.0),
+       st.booleans(), st.data())
+def test_a_later_start_is_the_same_path_shifted_in_time(order, extra, t0, duration, free,
+                                                          data):
+    n = max(order, 3) + extra
+    base = BSplinePath(order, n, t_goal=duration, free_arrival=free)
+    later = base.starting(t0, base.start, t_goal=t0 + duration)
+    x = np.array(data.draw(st.lists(coord, min_size=2 * (n - 2), max_size=2 * (n - 2))))
+    if free:
+        T = data.draw(st.floats(base.t_min, duration))
+        x, x_later = np.r_[x, T], np.r_[x, t0 + T]
+    else:
+        x_later = x
+    tau = np.linspace(-1.0, duration + 1.0, 37)
+    np.testing.assert_allclose(later.positions(x_later[None], t0 + tau),
+                               base.positions(x[None], tau), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(later.speed_bound(x_later[None]), base.speed_bound(x[None]),
+                               rtol=1e-12)
+    assert later.length(x_later[None]) == pytest.approx(base.length(x[None])[0], rel=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 6), st.integers(1, 4), st.floats(0.0, 9.0), st.booleans(),
+       st.tuples(coord, coord), st.tuples(st.floats(-2, 2), st.floats(-2, 2)), st.data())
+def test_a_start_velocity_is_the_velocity_at_t0(order, extra, t0, free, start, v0, data):
+    n = max(order, 3) + extra
+    fam = BSplinePath(order, n, t_goal=10.0, free_arrival=free, t0=t0, start=start,
+                      start_velocity=v0)
+    m = n - 3  # P_1 follows from the velocity
+    assert fam.n_free == 2 * m + int(free)
+    x = np.array(data.draw(st.lists(coord, min_size=2 * m, max_size=2 * m)))
+    if free:
+        x = np.r_[x, data.draw(st.floats(fam.t_min, 10.0))]
+    np.testing.assert_array_equal(fam.positions(x[None], [t0])[0, 0], start)
+    np.testing.assert_allclose(fam.velocities(x[None], [t0])[0, 0], v0, rtol=1e-9, atol=1e-9)
+    # one-sided finite difference from the right agrees
+    h = 1e-6
+    fd = (fam.positions(x[None], [t0 + h])[0, 0] - np.asarray(start)) / h
+    np.testing.assert_allclose(fd, v0, rtol=0, atol=1e-3 * (1 + np.abs(v0).max()) * n)
+    assert fam.speed_bound(x[None])[0] >= np.hypot(*v0) * (1 - 1e-12)  # Q_0 is v0
+    assert not fam.supports_refinement
+
+
+def test_a_free_terminal_makes_the_end_a_decision_variable():
+    fam = BSplinePath(4, 6, t_goal=5.0, t0=3.0, terminal="free")
+    assert fam.n_free == 2 * 5
+    x = np.r_[np.linspace(0.1, 0.5, 5), np.linspace(0.2, 0.6, 5)]
+    np.testing.assert_array_equal(fam.end_points(x[None])[0], [0.5, 0.6])
+    np.testing.assert_array_equal(fam.positions(x[None], [5.0, 6.0])[0],
+                                  [[0.5, 0.6], [0.5, 0.6]])  # it waits at its end
+
+
+def test_zero_start_is_the_old_family_bit_for_bit():
+    rng = np.random.default_rng(0)
+    for free in (False, True):
+        a = BSplinePath(5, 9, t_goal=7.0, free_arrival=free)
+        b = BSplinePath(5, 9, t_goal=7.0, free_arrival=free, t0=0.0)
+        x = rng.uniform(0, 1, (4, a.n_free))
+        if free:
+            x[:, -1] = rng.uniform(a.t_min, 7.0, 4)
+        t = np.linspace(0, 10, 1001)
+        assert a.supports_refinement
+        np.testing.assert_array_equal(a.positions(x, t), b.positions(x, t))
+
+
+def test_families_that_cannot_start_later_say_so():
+    with pytest.raises(ValueError, match="SplinePath starts at t = 0"):
+        SplinePath.paper().starting(1.0, (0.0, 0.0))
+    with pytest.raises(ValueError, match="t_goal must be a finite time > t0"):
+        BSplinePath(4, 6, t_goal=3.0, t0=3.0)
+    with pytest.raises(ValueError, match="start_velocity must be a finite"):
+        BSplinePath(4, 6, start_velocity=(np.nan, 0.0))
+    with pytest.raises(ValueError, match="terminal must be"):
+        BSplinePath(4, 6, terminal="anywhere")
+    with pytest.raises(ValueError, match="leaves no free control point"):
+        BSplinePath(2, 3, start_velocity=(0.0, 0.0))
