@@ -1,4 +1,5 @@
-"""Continuous-time certificates against uncertainty that changes with time (issue 20).
+"""Continuous-time certificates against uncertainty that changes with time, on any window
+(issue 20).
 
 The paper's bounds are constant; a growing or tabulated model moves the safe set's
 boundary by itself, which :meth:`SafeSet.lipschitz` must bound, or a path that enters the
@@ -120,17 +121,21 @@ def _case(draw):
                                   Sinusoid(0.0),
                                   uncertainty=Growing(h_rate=gap / max(t_touch, 1e-3))))
     sc = Scenario(obstacles=tuple(obstacles), domain=(-1.0, 2.0, -1.0, 2.0), horizon=horizon)
-    return sc, path, x, draw(st.sampled_from(["box", "hull", "exact"]))
+    # a window: the whole horizon, or a piece of it (ending at the horizon half the time,
+    # where the growing disc waits)
+    w0 = draw(st.sampled_from([0.0, draw(st.floats(0.0, horizon - 0.05))]))
+    w1 = draw(st.sampled_from([horizon, draw(st.floats(w0 + 0.02, horizon))]))
+    return sc, path, x, draw(st.sampled_from(["box", "hull", "exact"])), (w0, w1)
 
 
 @settings(max_examples=40, deadline=None)
 @given(_case())
 def test_no_certified_path_has_a_sample_inside_a_changing_set(case):
-    sc, path, x, safe_set = case
-    c = certify(sc, x, path=path, safe_set=safe_set)
+    sc, path, x, safe_set, window = case
+    c = certify(sc, x, path=path, safe_set=safe_set, window=window)
     if not c.certified:
         return
-    t = np.arange(0.0, sc.horizon, 1e-5)
+    t = np.arange(window[0], window[1], 1e-5)
     p = path.positions(x[None], t)[0]
     for o in sc.obstacles:
         # the oracle: the set's margin function with each time's own bounds
