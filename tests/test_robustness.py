@@ -273,3 +273,48 @@ def test_curve_tolerance_keyword_gives_exact_curves(planned):
     np.testing.assert_array_equal(loose.maxima, res.maxima)
     assert _assert_matches_reference(loose, t, ref, tol=0.5).all()
     # Bad values are refused, naming the option: tests/test_hostile_api.py (BAD_ROBUSTNESS).
+
+
+def test_perturbations_fill_growing_bounds_per_time():
+    """Issue 20: robustness draws offsets inside each obstacle's bounds at each time, and
+    fills them: for a growing model the largest |offset| tracks h(t), k(t), Theta(t)."""
+    import dataclasses
+
+    from ellipse_planner.robustness import perturbations
+    from ellipse_planner.uncertainty import Growing
+
+    g = Growing(h=0.01, k=0.002, theta_bound=0.05, h_rate=0.01, k_rate=0.004,
+                theta_bound_rate=0.03, t_ref=2.0, k_max=0.02)
+    base = paper_scenario()
+    sc = dataclasses.replace(base, obstacles=tuple(dataclasses.replace(o, uncertainty=g)
+                                                   for o in base.obstacles[:2]))
+    t = np.array([0.0, 2.0, 5.0, 10.0])
+    bounds = np.stack(g.bounds(t))  # (3, T)
+    for model in ("constant", "iid", "smooth", "corners"):
+        du = perturbations(sc, t, runs=4000, perturbation=model, rng=1)  # (3, R, O, T)
+        ratio = np.abs(du) / bounds[:, None, None, :]
+        assert (ratio <= 1 + 1e-12).all(), model
+        fill = ratio.max(axis=(1, 2))  # (3, T): the largest fraction of the bound reached
+        assert (fill > (0.999 if model != "smooth" else 0.9)).all(), (model, fill)
+    corners = perturbations(sc, t, runs=50, perturbation="corners", rng=2)
+    np.testing.assert_allclose(np.abs(corners), np.broadcast_to(
+        bounds[:, None, None, :], corners.shape), rtol=1e-15)
+
+
+def test_a_growing_scene_plans_certifies_and_runs_robustness_from_the_cli(capsys):
+    """Issue 20, Done when: examples/paper_growing.toml (uncertainty that grows 0.003 per s)
+    plans, certifies and runs the Monte-Carlo study from the command line."""
+    import json
+    from pathlib import Path
+
+    from ellipse_planner import cli
+    from ellipse_planner.scenario import load_scenario
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "paper_growing.toml"
+    sc = load_scenario(example)
+    assert {o.uncertainty.name for o in sc.obstacles} == {"growing"}
+    assert cli.main(["robustness", "--scenario", str(example), "--runs", "100",
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["certified"] is True and out["collided_runs"] == 0
+    assert out["nominal_collided_runs"] > 0  # ignoring the growing bounds is not safe

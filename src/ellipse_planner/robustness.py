@@ -400,7 +400,8 @@ def _bounded_curves(pos, nominal, du, oi, ti, rest, a, b, slack, tol):
 
 
 def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0.01,
-               path=None, keep_curves=None, progress=None, curve_tolerance=None):
+               path=None, keep_curves=None, progress=None, curve_tolerance=None,
+               window=None):
     """Monte-Carlo study of a path against admissible perturbations of the true ellipses.
 
     Parameters
@@ -416,8 +417,11 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     rng : int or numpy.random.Generator, optional
         The same seed gives the same perturbations (and results).
     dt : float
-        Sample step [s] on ``[0, horizon]`` (the path, then the wait at the goal), ``> 0``,
-        at most :data:`~ellipse_planner.paths.MAX_STEPS` steps.
+        Sample step [s] on the window (the path, then the wait at the goal), ``> 0``, at
+        most :data:`~ellipse_planner.paths.MAX_STEPS` steps.
+    window : (float, float), optional
+        ``(t0, t1)`` [s], the times studied: ``t0 + time_grid(t1 - t0, dt)``; default the
+        family's start ``t0`` (0 unless started later) to the scenario's horizon.
     path : PathFamily, optional
         Path family (:mod:`ellipse_planner.paths`); default the paper's.
     keep_curves : bool, optional
@@ -461,7 +465,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
         raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
     x = x[0]
     rng = check_rng(rng)
-    t = time_grid(scenario.horizon, dt)
+    t = _sample_times(window, path, scenario, dt)
     T = t.size
     if keep_curves is None:
         keep_curves = runs * T <= MAX_CURVES
@@ -556,7 +560,20 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
     )
 
 
-def samples_in_uncertain_set(scenario, x, *, dt=0.01, path=None):
+def _sample_times(window, path, scenario, dt):
+    """The study's sample times on ``window`` (default ``(path.t0, horizon)``)."""
+    if window is None:
+        t0, t1 = float(path.t0), float(scenario.horizon)
+    else:
+        w = real_array("window", window)
+        if w.shape != (2,) or not np.all(np.isfinite(w)) or not w[0] < w[1]:
+            raise ValueError(f"window must be (t0, t1), finite times with t0 < t1 [s] "
+                             f"(got {window!r})")
+        t0, t1 = float(w[0]), float(w[1])
+    return t0 + time_grid(t1 - t0, dt)
+
+
+def samples_in_uncertain_set(scenario, x, *, dt=0.01, path=None, window=None):
     """Samples at which the robot is inside some obstacle's exact uncertain set.
 
     The worst case of every perturbation model at once, with no random draws: a sample counts
@@ -568,14 +585,15 @@ def samples_in_uncertain_set(scenario, x, *, dt=0.01, path=None):
     Returns
     -------
     int
-        Number of samples on the ``dt`` grid of ``[0, horizon]``.
+        Number of samples on the ``dt`` grid of the window (default ``[t0, horizon]``, as
+        :func:`robustness`).
     """
     scenario = check_scenario(scenario)
     path = resolve_path(scenario, path)
     x = path.check_x(x)
     if x.shape[0] != 1:
         raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
-    t = time_grid(scenario.horizon, dt)
+    t = _sample_times(window, path, scenario, dt)
     pos = path.positions(x, t)[0]
     hit = np.zeros(t.size, dtype=bool)
     for o in scenario.obstacles:
