@@ -91,3 +91,35 @@ def test_families_that_cannot_start_later_say_so():
         BSplinePath(4, 6, terminal="anywhere")
     with pytest.raises(ValueError, match="leaves no free control point"):
         BSplinePath(2, 3, start_velocity=(0.0, 0.0))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(3, 6), st.integers(1, 3), st.floats(0.0, 5.0), st.booleans(), st.data())
+def test_warm_start_recovers_a_path_the_family_can_draw(order, extra, t0, velocity, data):
+    """Shifting a path onto a family that can represent it returns its parameters (the
+    least-squares fit is exact up to rounding)."""
+    n = order + extra
+    v0 = (0.3, -0.2) if velocity else None
+    fam = BSplinePath(order, n, t_goal=t0 + 6.0, free_arrival=True, t0=t0,
+                      start=(0.1, 0.2), start_velocity=v0)
+    m = fam.n_free - 1
+    x = np.r_[data.draw(st.lists(coord, min_size=m, max_size=m)),
+              data.draw(st.floats(fam.t_min + 0.1, fam.t_goal))]
+    twin = BSplinePath(order, n, t_goal=t0 + 6.0, free_arrival=True, t0=t0,
+                       start=(0.1, 0.2), start_velocity=v0)
+    np.testing.assert_allclose(twin.warm_start(fam, x), x, rtol=0, atol=1e-8)
+    assert fam.warm_start(fam, x) is not None
+
+
+def test_warm_start_onto_a_later_start_follows_the_old_path():
+    first = BSplinePath(4, 7, t_goal=7.0)
+    x = np.r_[np.linspace(0.1, 0.9, 5) ** 2, np.linspace(0.1, 0.9, 5)]
+    p = first.positions(x[None], [3.0])[0, 0]
+    v = first.velocities(x[None], [3.0])[0, 0]
+    later = first.starting(3.0, p, v)
+    y = later.warm_start(first, x)
+    t = np.linspace(3.0, 7.0, 201)
+    gap = np.abs(later.positions(y[None], t)[0] - first.positions(x[None], t)[0]).max()
+    assert gap < 0.02  # the same route, within what 4 free control points can follow
+    with pytest.raises(ValueError, match="cannot warm-start"):
+        SplinePath.paper().warm_start(first, x)

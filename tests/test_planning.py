@@ -276,3 +276,21 @@ def test_plans_from_another_moment_need_a_family_that_can_start_then():
         plan(sc, window=(5.0, 4.0))
     with pytest.raises(ValueError, match="after the scenario's horizon"):
         plan(sc, window=(0.0, 11.0))
+
+
+def test_a_warm_start_from_the_previous_plan_is_refined_and_kept():
+    """``plan(x0=previous)``: the smooth pipeline refines and certifies the previous result
+    first and stops there; the GA starts from it (its first individual)."""
+    from ellipse_planner.gallery import gallery_scenario
+    from ellipse_planner.paths import get_path
+
+    sc = gallery_scenario("crowd", n_obstacles=20)
+    fam = get_path("bspline", sc)
+    cold = plan(sc, path=fam, v_max=1.5, rng=0)
+    warm = plan(sc, path=fam, v_max=1.5, rng=0, x0=cold)
+    assert warm.certified and [e["route"] for e in warm.seed_routes] == ["warm"]
+    assert warm.seed_routes[0]["chosen"] and "seed route 'warm'" in warm.message
+    assert warm.path_length <= cold.path_length + 1e-6
+    # the minimizer's contract: the GA's best is never worse than its warm start
+    res = plan(sc, path=fam, v_max=1.5, rng=0, seed=None, x0=cold.x, max_generations=3)
+    assert res.fun <= Objective(sc, fam, v_max=1.5)(cold.x[None])[0] + 1e-12

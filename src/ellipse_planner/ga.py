@@ -398,6 +398,7 @@ def minimize(
     max_stall_generations: int = 50,
     function_tolerance: float = 1e-6,
     initial_population: np.ndarray | None = None,
+    x0: np.ndarray | None = None,
     rng: int | np.random.Generator | None = None,
     callback: Callable[[OptimizeResult], bool | None] | None = None,
 ) -> OptimizeResult:
@@ -434,6 +435,9 @@ def minimize(
     initial_population : (m, n) array_like, optional
         First ``1 <= m <= P`` individuals, inside the bounds; the other ``P - m`` are
         created uniformly, as MATLAB's ``InitialPopulationMatrix``.
+    x0 : (n,) array_like, optional
+        A warm start (the minimizer contract's ``x0``): the first row of the initial
+        population, before ``initial_population``'s rows.
     rng : int, numpy.random.Generator or None, optional
         Seed or generator (through :func:`numpy.random.default_rng`).  A given
         Generator is advanced; the same int seed gives an identical result.
@@ -515,6 +519,10 @@ def minimize(
     rng = np.random.default_rng(rng)
 
     population = rng.uniform(low, high, size=(population_size, n))
+    if x0 is not None:
+        x0 = np.asarray(x0, dtype=float).reshape(1, n)
+        initial_population = (x0 if initial_population is None else
+                              np.vstack([x0, np.asarray(initial_population, dtype=float)]))
     if initial_population is not None:
         given = np.asarray(initial_population, dtype=float)
         if given.ndim == 1 and n == 1:

@@ -6,10 +6,14 @@ The contract is scipy's, for a bound-constrained, vectorized objective::
 
 ``fun`` takes a population ``X`` of shape ``(m, n)`` and returns ``(m,)`` fitness values
 (lower is better); ``bounds`` is a sequence of ``(low, high)``; ``rng`` an int seed or a
-``numpy.random.Generator``.  The result has ``x``, ``fun``, ``nit``, ``nfev`` (individuals
-evaluated) and ``message``, and, where the method has a population, ``population`` and
-``population_fun`` (the final population and its fitness), which the planner's repair step
-(:func:`~ellipse_planner.certify.certify_best`) ranks.  A method without one gives just
+``numpy.random.Generator``; ``plan(x0=...)`` (a warm start) adds the keyword ``x0``, a point
+inside the bounds the method should start from (the GA puts it into its first population, DE
+passes it to scipy's ``x0``); a minimizer that cannot take it need not accept it. The result
+has ``x``, ``fun``, ``nit``, ``nfev`` (individuals evaluated) and ``message``, and, where
+the method has a population, ``population`` and ``population_fun`` (the final population and
+its fitness), which the planner's repair step
+(:func:`~ellipse_planner.certify.certify_best`) ranks.
+A method without one gives just
 ``x``; the planner then certifies that.
 
 :data:`MINIMIZERS` holds ``"ga"``, the MATLAB-faithful GA of the paper
@@ -30,7 +34,7 @@ from .checks import check_count
 __all__ = ["MINIMIZERS", "de_minimize", "get_minimizer", "register_minimizer", "result_population"]
 
 
-def de_minimize(fun, bounds, *, rng=None, max_nfev=None, popsize=15, **options):
+def de_minimize(fun, bounds, *, rng=None, max_nfev=None, popsize=15, x0=None, **options):
     """scipy's ``differential_evolution`` with the minimizer contract (module docstring).
 
     Vectorized (scipy passes ``x`` as ``(n, S)``; it is transposed here for ``fun``), with
@@ -70,6 +74,8 @@ def de_minimize(fun, bounds, *, rng=None, max_nfev=None, popsize=15, **options):
                              f"(got {max_nfev!r})")
         settings.update(maxiter=maxiter, tol=0.0)
     settings.update(options)
+    if x0 is not None:
+        settings["x0"] = np.asarray(x0, dtype=float)
     nfev = 0
 
     def vectorized(xt):  # (n, S) from scipy -> (S, n) for the objective

@@ -130,6 +130,17 @@ class PathFamily(abc.ABC):
         raise ValueError(f"{type(self).__name__} starts at t = 0 from its start at rest and "
                          f"ends at the goal: use BSplinePath to plan from another moment")
 
+    def warm_start(self, previous, x):
+        """Parameters of this family for the path ``x`` of the family ``previous`` (a warm
+        start, ``plan(x0=...)``), clipped to this family's bounds when planning.  Default:
+        ``x`` itself when the two families have the same parameters (the same class and
+        number), else a ValueError."""
+        x = np.asarray(x, dtype=float).ravel()
+        if type(previous) is type(self) and previous.n_free == self.n_free:
+            return self.check_x(x)[0]
+        raise ValueError(f"{type(self).__name__} cannot warm-start from a "
+                         f"{type(previous).__name__} path")
+
     def end_points(self, x):
         """Where each path ends ``(P, 2)`` [length]: the goal unless ``terminal == "free"``."""
         return np.broadcast_to(self.goal, (self.check_x(x).shape[0], 2))
@@ -713,6 +724,33 @@ class BSplinePath(PathFamily):
         if self.terminal == "goal":
             return super().end_points(x)
         return self.control_polygon(x)[:, -1]
+
+    def warm_start(self, previous, x):
+        """The path ``x`` of ``previous`` (any family), shifted in time onto this one: the
+        same arrival time (absolute, clipped to this family's bounds) and the free control
+        points fitted by least squares to ``previous``'s positions on 400 times from this
+        family's ``t0`` to the arrival (the start, a start velocity's control point and the
+        goal are this family's own).  From the same family and start it returns ``x``."""
+        x = np.asarray(x, dtype=float).ravel()
+        if previous is self:
+            return self.check_x(x)[0]
+        prev_arrival = float(previous.arrival_time(x[None])[0])
+        if self.free_arrival:
+            T = float(np.clip(prev_arrival, self.t_min, self.t_goal))
+        else:
+            T = self.t_goal
+        t = np.linspace(self.t0, T, 400)
+        target = previous.positions(x[None], t)[0]  # (400, 2)
+        basis = self._basis((t - self.t0) / (T - self.t0))  # (400, n)
+        probe = np.zeros(self.n_free)
+        if self.free_arrival:
+            probe[-1] = T
+        fixed = self.control_polygon(probe[None])[0]  # the fixed points, free ones at 0
+        free = basis[:, self._first:self._last + 1]  # (400, m)
+        rhs = target - basis @ fixed
+        sol, *_ = np.linalg.lstsq(free, rhs, rcond=None)  # (m, 2)
+        out = np.r_[sol[:, 0], sol[:, 1], [T] if self.free_arrival else []]
+        return out
 
     def arrival_time(self, x):
         x = self.check_x(x)

@@ -102,8 +102,20 @@ def _path_cost(obj, x):
                  else obj.path.length(x[None])[0])
 
 
-def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
-    """The direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
+def _warm(path, x0, bounds):
+    """A warm start for ``path``: ``x0`` itself, or a previous result's ``x`` on its ``path``
+    shifted onto this one; clipped to ``bounds``."""
+    if hasattr(x0, "x") and hasattr(x0, "path"):
+        x = path.warm_start(x0.path, x0.x)
+    else:
+        x = path.check_x(x0)[0]
+    lo, hi = np.asarray(bounds, dtype=float).T
+    return np.clip(x, lo, hi)
+
+
+def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline, x0=None):
+    """The warm start (``x0``, if given: refined and certified, and the answer when it is
+    certified), then the direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
     :data:`SEED_ROUTES`, each fitted, refined and certified.
 
     Returns the cheapest certified ``(x, certificate)`` or ``(None, None)``; appends one
@@ -120,12 +132,14 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
     routes, found = [], []
     blocked = objective_at(0.0)  # the sets themselves, at the objective's samples
 
-    def attempt(entry, rows):
-        """Fit, refine and certify one route; record how it ended in ``entry``."""
+    def attempt(entry, rows, start=None):
+        """Fit (or take ``start``), refine and certify one route; record how it ended in
+        ``entry``."""
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
-            x = refine(obj, fit_to_samples(path, rows, scenario.domain), v_max=v_max,
-                       max_iter=SEED_MAX_ITER, warm_max_iter=SEED_WARM_ITER)
+            first = fit_to_samples(path, rows, scenario.domain) if start is None else start
+            x = refine(obj, first, v_max=v_max, max_iter=SEED_MAX_ITER,
+                       warm_max_iter=SEED_WARM_ITER)
             cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
             m = margin
             for _ in range(MARGIN_BUMPS):
@@ -142,8 +156,15 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
                      message=cert.message, margin=m,
                      converged=not any("no convergence" in str(c.message) for c in caught))
         if cert.certified:
-            found.append((cost_x, len(found), x, cert))
+            found.append((cost_x, len(found), x, cert, entry))
 
+    if x0 is not None:
+        entry = {"route": "warm", "found": True}
+        tried.append(entry)
+        attempt(entry, None, start=x0)
+        if found:
+            entry["chosen"] = True
+            return found[0][2], found[0][3]
     if obj.cost == "length" and DIRECT_ROUTE is not None:
         label, extra, scale, speed = DIRECT_ROUTE
         try:
@@ -181,7 +202,8 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline):
         attempt(entry, rows)
     if not found:
         return None, None
-    _, _, x, cert = min(found, key=lambda f: f[:2])
+    _, _, x, cert, entry = min(found, key=lambda f: f[:2])
+    entry["chosen"] = True
     return x, cert
 
 
@@ -261,7 +283,7 @@ def _started(path, scenario, t0, t_end, start, start_velocity, terminal):
 def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=None,
          max_attempts=3, n_certify=10, safe_set="box", n_starts=1, minimizer="ga",
          cost=None, v_max=None, seed="lattice", time_budget=None, progress=None, window=None,
-         start=None, start_velocity=None, terminal=None, **options):
+         start=None, start_velocity=None, terminal=None, x0=None, **options):
     """Plan a path through the scenario's moving uncertain ellipses (paper §4).
 
     Parameters
@@ -344,6 +366,13 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         left to the goal (the objective's ``cost_to_go``), for a horizon that ends before
         the goal can be reached.  The smooth pipeline's seed stage needs a plan from rest at
         ``t = 0`` to the goal over the whole horizon; other plans run the minimizer.
+    x0 : array_like or result, optional
+        A warm start: parameters of this plan's family, or a previous ``plan`` result (its
+        ``x`` on its ``path``), shifted in time onto this plan's family
+        (:meth:`~ellipse_planner.paths.PathFamily.warm_start`) and clipped to its bounds.
+        The smooth pipeline refines and certifies it first and stops there when it is
+        certified (the seed route ``"warm"``); the minimizer starts from it (the contract's
+        ``x0``: the GA's first individual).
     **options
         Passed to the minimizer (for the GA: ``population_size``, ``elite_count``,
         ``crossover_fraction``, ``mutation``, ``max_generations``,
@@ -367,8 +396,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         returns), ``attempts`` (runs of the chosen start), ``fallback`` (True when the smooth
         pipeline's minimizer ran as a fallback after the seed stage; never with ``seed=None``,
         where it is the planner), ``fallback_runs``, ``seed_routes`` (one dict per
-        route tried, the direct one included: ``route``, ``found``, ``certified``, ``cost``,
-        ``message``, ``margin``, ``converged``), ``seconds``.
+        route tried, the warm and direct ones included: ``route``, ``found``, ``certified``,
+        ``cost``, ``message``, ``margin``, ``converged``, and ``chosen`` on the one
+        returned), ``path`` (the family planned in, started at ``window[0]``), ``window``
+        (the certified ``(t0, t_end)``), ``seconds``.
     """
     t0 = time.perf_counter()
     scenario = check_scenario(scenario)
@@ -402,6 +433,9 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     gen = check_rng(rng)
     paper_obj = base_obj
     bounds = path.bounds(scenario.domain)
+    if x0 is not None:
+        x0 = _warm(path, x0, bounds)
+        options = {**options, "x0": x0}
     attempts = 1 if mode == "paper" else max_attempts
     nit = nfev = 0
     best = None  # (not certified, fun), x, certificate, last result, margin, runs
@@ -423,7 +457,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
             t_start = time.perf_counter()
             if seed == "lattice":
                 chosen, cert = _seed_stage(scenario, objective_at, m, gen, v_max, tried,
-                                           t_start + budget)
+                                           t_start + budget, x0)
             while chosen is None and runs < attempts:
                 left = budget - (time.perf_counter() - t_start)
                 if runs and left <= 0:
@@ -472,10 +506,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     how = f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}"
     name = minimizer if isinstance(minimizer, str) else how.lstrip(".")
     if res is None:
-        kept = [e["route"] for e in tried if e.get("certified")]
+        kept = [e["route"] for e in tried if e.get("chosen")]
+        how = {"direct": "(the straight segment, timed)", "warm": "(the warm start)"}
         detail = (f"seed route {kept[0]!r} " if kept else "seed route ") + (
-            "(the straight segment, timed), refined" if kept[:1] == ["direct"]
-            else "(space-time lattice), refined")
+            how.get(kept[0] if kept else None, "(space-time lattice)") + ", refined")
     elif refined:
         detail = (f"{name} fallback (every seed route failed to certify): "
                   if seed == "lattice" else f"{name}: ") + getattr(res, "message", "")
