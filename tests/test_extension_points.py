@@ -271,9 +271,54 @@ def test_every_registry_refuses_a_taken_name():
     assert GALLERY["crowd"] is crowd
     with pytest.raises(ValueError, match="already registered"):
         register_uncertainty_model(Bounded)
+    from ellipse_planner.objective import LengthCost, register_cost
+
+    with pytest.raises(ValueError, match="cost 'length' is already registered"):
+        register_cost(LengthCost)
     # a new name is still welcome
     try:
         register_path_family("bspline-quadratic", lambda sc, **kw: bspline_path(sc, order=3))
         assert get_path("bspline-quadratic", paper_scenario()).order == 3
     finally:
         PATH_FAMILIES.pop("bspline-quadratic", None)
+
+
+
+def test_costs_are_registered_objects_with_gradients():
+    """Issue 20: costs are objects with ``value`` and ``value_and_grad``, shared by the
+    objective and the refinement; a cost without a gradient is refused by the refinement
+    instead of silently becoming the length."""
+    from ellipse_planner.objective import COSTS, Cost, Objective, get_cost, register_cost
+    from ellipse_planner.paths import BSplinePath
+    from ellipse_planner.refine import refine
+
+    assert tuple(COSTS) == ("paper", "length", "time")
+    path = BSplinePath(4, 6, t_goal=7.0, free_arrival=True)
+    rng = np.random.default_rng(3)
+    x = np.r_[rng.uniform(0.1, 0.9, 8), 5.0]
+    for name in COSTS:
+        cost = get_cost(name)
+        value, grad, hess = cost.value_and_grad(path, x, hessian=True)
+        h = 1e-6
+        fd = np.array([(cost.value_and_grad(path, x + h * e)[0]
+                        - cost.value_and_grad(path, x - h * e)[0]) / (2 * h)
+                       for e in np.eye(x.size)])
+        np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(hess, hess.T, rtol=0, atol=1e-9)
+
+    class Wiggle(Cost):
+        name = "wiggle"
+        summary = "a test cost without a gradient"
+
+        def value(self, objective, x, length):
+            return length() + 0.0 * x[:, 0]
+
+    register_cost(Wiggle)
+    try:
+        sc = paper_scenario()
+        obj = Objective(sc, path, cost="wiggle")
+        assert obj.cost == "wiggle" and obj(x[None])[0] >= path.length(x[None])[0]
+        with pytest.raises(NotImplementedError, match="cost 'wiggle' has no gradient"):
+            refine(obj, x)
+    finally:
+        COSTS.pop("wiggle")

@@ -44,11 +44,145 @@ from .paths import resolve_path, time_grid
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
 
-__all__ = ["COSTS", "SPEED_PENALTY", "Objective"]
+__all__ = ["COSTS", "SPEED_PENALTY", "ArrivalTimeCost", "Cost", "LengthCost", "Objective",
+           "PaperCost", "get_cost", "register_cost"]
 
-#: What the fitness minimises besides CF: the paper's ``PL + ||[X, Y]||``, the path length
-#: alone, or the arrival time.
-COSTS = ("paper", "length", "time")
+
+class Cost:
+    """A registered cost: what the fitness minimises besides CF (and the speed penalty).
+
+    :meth:`value` is the term for a population, used by :class:`Objective`;
+    :meth:`local` its value, gradient and Hessian for one path of a smooth family, used by
+    the local refinement (:func:`~ellipse_planner.refine.refine`), which refuses a cost that
+    has no :meth:`local`.  A new cost is one subclass and one :func:`register_cost`.
+    """
+
+    name = None
+    summary = ""
+
+    def value(self, objective, x, length):
+        """The cost of the population ``x`` ``(P, n_free)``, ``(P,)``; ``length()`` gives the
+        paths' lengths (computed only when called)."""
+        raise NotImplementedError
+
+    def local(self, path, x, pts, T, grad=None, hess=None, smoothing=0.0):
+        """The cost of one path of a refinable family (its parameters ``x``, control
+        polygon ``pts`` ``(n, 2)`` and arrival ``T``), adding its gradient over ``x`` into
+        ``grad`` ``(n_free,)`` and its Hessian into ``hess`` when they are given; the length
+        smoothed where the path stands still by ``smoothing``
+        (:meth:`~ellipse_planner.paths.BSplinePath.length_and_gradient`)."""
+        raise NotImplementedError(f"cost {self.name!r} has no gradient: the local refinement "
+                                  f"cannot minimise it")
+
+    def value_and_grad(self, path, x, *, hessian=False, smoothing=0.0):
+        """:meth:`local` for one path ``x``: ``(value, gradient)``, and the Hessian with
+        ``hessian``."""
+        x = path.check_x(x)[0]
+        pts = path.control_polygon(x[None])[0]
+        T = float(path.arrival_time(x[None])[0])
+        grad = np.zeros(x.size)
+        hess = np.zeros((x.size, x.size)) if hessian else None
+        value = self.local(path, x, pts, T, grad, hess, smoothing)
+        return (value, grad, hess) if hessian else (value, grad)
+
+    def __repr__(self):
+        return f"<cost {self.name!r}: {self.summary}>"
+
+
+def _length_local(path, pts, grad, hess, smoothing):
+    """The length of a standard B-spline layout (interior control points, then ``T``) and
+    its derivatives over the interior points (``T`` does not change the length)."""
+    if grad is None and hess is None:
+        return path.length_and_gradient(pts, smoothing=smoothing, gradient=False)
+    m = path.n_control - 2
+    if hess is None:
+        value, g = path.length_and_gradient(pts, smoothing=smoothing)
+        grad[:2 * m] += g[1:-1].T.ravel()
+        return value
+    value, g, h = path.length_and_gradient(pts, hessian=True, smoothing=smoothing)
+    grad[:2 * m] += g[1:-1].T.ravel()
+    hess[:2 * m, :2 * m] += h[1:-1, :, 1:-1, :].transpose(1, 0, 3, 2).reshape(2 * m, 2 * m)
+    return value
+
+
+class LengthCost(Cost):
+    """The path length [length] (the smooth families' default)."""
+
+    name = "length"
+    summary = "the path length"
+
+    def value(self, objective, x, length):
+        return length()
+
+    def local(self, path, x, pts, T, grad=None, hess=None, smoothing=0.0):
+        return _length_local(path, pts, grad, hess, smoothing)
+
+
+class PaperCost(Cost):
+    """The paper's ``PL + ||[X, Y]||`` (§4): the length plus the free parameters' norm."""
+
+    name = "paper"
+    summary = "the paper's PL + ||x|| (§4)"
+
+    def value(self, objective, x, length):
+        return length() + np.sqrt(np.einsum("pi,pi->p", x, x))
+
+    def local(self, path, x, pts, T, grad=None, hess=None, smoothing=0.0):
+        value = _length_local(path, pts, grad, hess, smoothing)
+        norm = float(np.sqrt(np.dot(x, x)))
+        if norm > 0 and grad is not None:
+            grad += x / norm
+        if norm > 0 and hess is not None:
+            hess += (np.eye(x.size) - np.outer(x, x) / (norm * norm)) / norm
+        return value + norm
+
+
+class ArrivalTimeCost(Cost):
+    """The arrival time [s]."""
+
+    name = "time"
+    summary = "the arrival time"
+
+    def value(self, objective, x, length):
+        return objective.path.arrival_time(x)
+
+    def local(self, path, x, pts, T, grad=None, hess=None, smoothing=0.0):
+        if grad is not None and path.free_arrival:
+            grad[-1] += 1.0
+        return T
+
+
+#: The registered costs by name (the CLI's ``--objective`` choices read it): the paper's
+#: ``PL + ||[X, Y]||``, the path length alone, or the arrival time.
+COSTS = {}
+
+
+def register_cost(cost):
+    """Register a :class:`Cost` (an instance, or a class made with no arguments) under its
+    ``name``, which must not be taken; returns it."""
+    if isinstance(cost, type):
+        cost = cost()
+    if not isinstance(cost, Cost):
+        raise TypeError(f"cost must be a Cost (got {type(cost).__name__})")
+    if not isinstance(cost.name, str) or not cost.name:
+        raise ValueError(f"a cost needs a non-empty string name (got {cost.name!r})")
+    if cost.name in COSTS:
+        raise ValueError(f"cost {cost.name!r} is already registered")
+    COSTS[cost.name] = cost
+    return cost
+
+
+for _cls in (PaperCost, LengthCost, ArrivalTimeCost):
+    register_cost(_cls)
+
+
+def get_cost(cost):
+    """The registered :class:`Cost` for a name (or a Cost, returned as it is)."""
+    if isinstance(cost, Cost):
+        return cost
+    if isinstance(cost, str) and cost in COSTS:
+        return COSTS[cost]
+    raise ValueError(f"cost must be one of {tuple(COSTS)} (got {cost!r})")
 #: Fitness added per [length/s] of speed bound above ``v_max`` (plus 1, one sample's CF).
 SPEED_PENALTY = 10.0
 
@@ -112,11 +246,8 @@ class Objective:
         path = resolve_path(scenario, path)
         margin = nonneg_number("margin", margin)
         self.scenario, self.path, self.margin = scenario, path, margin
-        if cost is None:
-            cost = path.default_cost
-        if cost not in COSTS:
-            raise ValueError(f"cost must be one of {COSTS} (got {cost!r})")
-        self.cost = cost
+        self.cost_model = get_cost(path.default_cost if cost is None else cost)
+        self.cost = cost = self.cost_model.name
         self.v_max = None if v_max is None else positive("v_max", v_max)
         self.safe_set = get_safe_set(safe_set)
         t0 = float(path.t0)
@@ -385,12 +516,7 @@ class Objective:
         by_coef = getattr(self.path, "length_of_coefficients", None)
         length = (lambda: by_coef(coef)) if by_coef and coef is not None else \
             (lambda: self.path_length(x))
-        if self.cost == "paper":
-            fit = length() + cf + np.sqrt(np.einsum("pi,pi->p", x, x))
-        elif self.cost == "length":
-            fit = length() + cf
-        else:
-            fit = self.path.arrival_time(x) + cf
+        fit = self.cost_model.value(self, x, length) + cf
         if self.cost_to_go:
             fit = fit + self.distance_to_go(x) / (self.v_max if self.cost == "time" else 1.0)
         return fit + self.speed_penalty(x)

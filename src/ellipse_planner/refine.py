@@ -490,17 +490,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         T = x[-1] if path.free_arrival else path.t_goal
         grad = np.zeros(nvar)
         hess = np.zeros((nvar, nvar)) if hessian else None
-        if obj.cost == "time":
-            value = T
-            grad[-1] += 1.0
-        elif not hessian:
-            value = path.length_and_gradient(pts, smoothing=LENGTH_SMOOTHING, gradient=False)
-        else:
-            out = path.length_and_gradient(pts, hessian=True, smoothing=LENGTH_SMOOTHING)
-            value = out[0]
-            grad[:2 * m] += out[1][1:-1].T.ravel()
-            hess[:2 * m, :2 * m] += out[2][1:-1, :, 1:-1, :].transpose(1, 0, 3, 2).reshape(
-                2 * m, 2 * m)
+        value = obj.cost_model.local(path, x, pts, T, grad if hessian else None, hess,
+                                     smoothing=LENGTH_SMOOTHING)
         if n_obs:
             # Only the samples before the arrival move; the later ones sit at the goal, where
             # the penalty is zero whenever the goal is clear by delta (any feasible path needs
