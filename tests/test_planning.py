@@ -203,22 +203,45 @@ def test_plan_bad_arguments():
         plan(sc, dt=0)
 
 
-def test_seed_none_runs_the_minimizer_as_the_planner_and_fun_follows_cost():
-    """Issue 20's bugs: ``seed=None`` skips the lattice (no seed route, and the minimizer is
-    not called a fallback), and ``fun`` is the fitness for ``cost``, not the paper's."""
+def test_population_refine_runs_the_minimizer_as_the_planner_and_fun_follows_cost():
+    """Issue 20's bugs: ``seed=None`` (now ``strategy="population+refine"``; the old keyword
+    still works, with a DeprecationWarning) skips the lattice (no seed route, and the
+    minimizer is not called a fallback), and ``fun`` is the fitness for ``cost``, not the
+    paper's."""
     from ellipse_planner.gallery import gallery_scenario
     from ellipse_planner.paths import get_path
 
     sc = gallery_scenario("crossing", n_obstacles=2)
     messages = []
-    res = plan(sc, path=get_path("bspline", sc), v_max=1.5, seed=None, rng=0,
-               progress=messages.append)
+    res = plan(sc, path=get_path("bspline", sc), v_max=1.5, strategy="population+refine",
+               rng=0, progress=messages.append)
     assert res.seed_routes == [] and res.nit > 0 and not res.fallback
-    assert res.fallback_runs == 0 and res.certified
-    assert messages and messages[0].startswith("seed=None: running the ga")
+    assert res.fallback_runs == 0 and res.certified and res.strategy == "population+refine"
+    assert messages and messages[0].startswith("strategy 'population+refine': running the ga")
     assert res.cost == "length" and res.fun == res.path_length  # no norm term, no CF
     paper_fun = Objective(sc, get_path("bspline", sc), cost="paper")(res.x[None])[0]
     assert paper_fun > res.fun + 1.0  # what the docstring used to promise is another number
+    with pytest.warns(DeprecationWarning, match="seed=None is strategy='population"):
+        old = plan(sc, path=get_path("bspline", sc), v_max=1.5, seed=None, rng=0)
+    np.testing.assert_array_equal(old.x, res.x)
+    assert plan(sc, path=get_path("bspline", sc), v_max=1.5, rng=0).strategy == \
+        "lattice+refine"
+    with pytest.raises(ValueError, match="strategy 'lattice\\+refine' needs a family"):
+        plan(sc, strategy="lattice+refine")
+    with pytest.raises(ValueError, match="strategy must be one of"):
+        plan(sc, strategy="annealing")
+
+
+def test_problem_resolves_once_and_certifies_its_window():
+    from ellipse_planner.planner import Problem
+
+    sc = paper_scenario()
+    pr = Problem(sc)
+    assert pr.cost == "paper" and pr.window == (0.0, 10.0) and not pr.smooth
+    assert pr.objective(0.004) is pr.objective(0.004)
+    res = plan(sc, rng=0)
+    assert pr.certify(res.x) == certify(sc, res.x)
+    assert res.path is not None and res.path.n_free == 6  # the result carries its family
 
 
 def _first_plan():

@@ -28,15 +28,18 @@ How certification is reached (mode ``"certified"``, the default):
    with collisions.
 
 The smooth families (a :class:`~ellipse_planner.paths.BSplinePath` minimising length or
-time) first run the lattice seed stage instead (``seed`` below); the minimizer is their
-budgeted fallback.
+time) first run the lattice seed stage instead (``strategy`` below, :data:`STRATEGIES`);
+the minimizer is their budgeted fallback.  :class:`Problem` resolves the names once;
+``plan`` runs the chosen strategy per start and keeps the best certified result.
 
 Mode ``"paper"`` runs the minimizer on the paper's objective exactly (no margin, no repair) and
 reports whether the sampled check passed (``sample_collision_free``) next to whether the path
 is certified; ``success`` still requires certification.  Notebook 03 uses it to count how
 often the paper's sampled check lets a collision through.
 
-``fun`` is always the paper's objective of ``x`` (no margin) on the ``dt`` grid.
+``fun`` is the fitness of ``x`` for the plan's cost (no margin) on the ``dt`` grid: the
+paper's objective for the paper's family, the length (or the arrival time) plus CF for the
+smooth families unless another cost is asked for.
 
 Safe sets (beyond the paper): ``safe_set="hull"`` or ``"exact"`` (or any registered set)
 plans and certifies against a tighter outer approximation of the exact uncertain set
@@ -50,6 +53,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import OptimizeResult
@@ -64,7 +68,9 @@ from .refine import fit_to_samples, lattice_spacing, line_seed, refine, space_ti
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
 
-__all__ = ["DEFAULT_MARGIN", "MODES", "plan"]
+__all__ = ["DEFAULT_MARGIN", "MODES", "STRATEGIES", "Problem", "plan"]
+
+_UNSET = object()  # plan's deprecated ``seed`` keyword, when not given
 
 DEFAULT_MARGIN = 0.004  # [length] box growth used while optimising (mode "certified")
 REFINE_MARGIN = 0.003   # [length] the same for the refined smooth families (tight paths)
@@ -113,7 +119,7 @@ def _warm(path, x0, bounds):
     return np.clip(x, lo, hi)
 
 
-def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline, x0=None):
+def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None):
     """The warm start (``x0``, if given: refined and certified, and the answer when it is
     certified), then the direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
     :data:`SEED_ROUTES`, each fitted, refined and certified.
@@ -122,6 +128,7 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline, x0=
     dict per route to ``tried`` (what was tried and how it ended).  No new route starts
     after ``deadline`` (a ``time.perf_counter()`` value).
     """
+    scenario, v_max = problem.scenario, problem.v_max
     obj = objective_at(margin)
     path = obj.path
     v_top = v_max if v_max is not None else 4.0 * float(
@@ -140,7 +147,7 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline, x0=
             first = fit_to_samples(path, rows, scenario.domain) if start is None else start
             x = refine(obj, first, v_max=v_max, max_iter=SEED_MAX_ITER,
                        warm_max_iter=SEED_WARM_ITER)
-            cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
+            cert = problem.certify(x)
             m = margin
             for _ in range(MARGIN_BUMPS):
                 if cert.certified or cert.reason == "speed limit" or m == 0:
@@ -150,7 +157,7 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline, x0=
                 m *= 2.0  # between the samples the path cut a corner: keep further off
                 x = refine(objective_at(m), x, v_max=v_max, max_iter=SEED_MAX_ITER,
                            warm_max_iter=SEED_WARM_ITER)
-                cert = certify(scenario, x, path=path, safe_set=obj.safe_set, v_max=v_max)
+                cert = problem.certify(x)
         cost_x = _path_cost(obj, x)
         entry.update(certified=bool(cert.certified), cost=cost_x,
                      message=cert.message, margin=m,
@@ -207,12 +214,11 @@ def _seed_stage(scenario, objective_at, margin, gen, v_max, tried, deadline, x0=
     return x, cert
 
 
-def _fallback(scenario, obj, fmin, gen, options, n_certify, v_max, budget, progress):
+def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress):
     """The minimizer, stopped after ``budget`` seconds, its best members refined; certified.
 
     Returns ``(x or None, certificate or None, minimizer result)``.
     """
-    path = obj.path
     t0 = time.perf_counter()
     user_callback = options.get("callback")
     last = [t0]
@@ -229,7 +235,7 @@ def _fallback(scenario, obj, fmin, gen, options, n_certify, v_max, budget, progr
     opts = dict(options)
     if fmin is ga.minimize:  # the GA stops when its callback says so (a budget for DE: max_nfev)
         opts["callback"] = callback
-    res = fmin(obj, path.bounds(scenario.domain), rng=gen, **opts)
+    res = fmin(obj, problem.bounds, rng=gen, **opts)
     pop, pop_fun = result_population(res)
     order = np.argsort(pop_fun, kind="stable")
     top = []
@@ -238,12 +244,11 @@ def _fallback(scenario, obj, fmin, gen, options, n_certify, v_max, budget, progr
             top.append(x)
         if len(top) == N_REFINE:
             break
-    refined = np.array([refine(obj, x, v_max=v_max) for x in top])
-    chosen, cert = certify_best(scenario, refined, obj(refined), obj, n_certify=n_certify,
-                                v_max=v_max, sampled_safe_only=False)
+    refined = np.array([refine(obj, x, v_max=problem.v_max) for x in top])
+    chosen, cert = problem.repair(refined, obj(refined), obj, n_certify=n_certify,
+                                  sampled_safe_only=False)
     if chosen is None:
-        chosen, cert = certify_best(scenario, pop, pop_fun, obj, n_certify=n_certify,
-                                    v_max=v_max)
+        chosen, cert = problem.repair(pop, pop_fun, obj, n_certify=n_certify)
     return chosen, cert, res
 
 
@@ -280,10 +285,86 @@ def _started(path, scenario, t0, t_end, start, start_velocity, terminal):
     return started
 
 
+class Problem:
+    """A planning problem resolved once (issue 20): the scenario, the path family started
+    at the window's start, the safe set, the cost, the speed limit and the window.
+
+    It builds the objective for a margin (cached: the sets depend on the margin only),
+    certifies on its window with its speed limit, and runs the repair step, so that nothing
+    below :func:`plan` re-resolves a name or takes the scenario and ``v_max`` twice.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    path : PathFamily or None
+        The family (default the paper's), started at ``window[0]`` from ``start`` with
+        ``start_velocity`` when any of them is given
+        (:meth:`~ellipse_planner.paths.PathFamily.starting`).
+    safe_set, cost, v_max, dt, window, start, start_velocity, terminal
+        As in :func:`plan`.
+
+    Attributes
+    ----------
+    scenario, path, safe_set, cost (the cost's name), v_max, dt
+    t_end : float
+        The window's end [s].
+    window : (float, float)
+        ``(path.t0, t_end)``, what :meth:`certify` proves.
+    bounds : list of (float, float)
+        The family's bounds in the scenario's domain.
+    smooth : bool
+        The family supports refinement, the cost is not the paper's and the window is the
+        whole horizon: the smooth strategies apply.
+    """
+
+    def __init__(self, scenario, path=None, *, safe_set="box", cost=None, v_max=None,
+                 window=None, dt=0.01, start=None, start_velocity=None, terminal=None):
+        self.scenario = check_scenario(scenario)
+        self.safe_set = get_safe_set(safe_set)
+        path = resolve_path(self.scenario, path)
+        t0, t_end, dt = _window(window, self.scenario, dt)
+        if window is not None or start is not None or start_velocity is not None \
+                or terminal is not None:
+            path = _started(path, self.scenario, t0, t_end, start, start_velocity, terminal)
+        self.path, self.dt, self.t_end = path, dt, t_end
+        self.window = (path.t0, t_end)
+        self._objectives = {}
+        base = Objective(self.scenario, path, dt=dt, safe_set=self.safe_set, cost=cost,
+                         v_max=v_max, t_end=t_end)
+        self.cost, self.v_max = base.cost, base.v_max
+        self._objectives[0.0] = base
+        self.bounds = path.bounds(self.scenario.domain)
+        self.smooth = (path.supports_refinement and self.cost != "paper"
+                       and t_end == self.scenario.horizon)
+
+    def objective(self, margin=0.0):
+        """The :class:`~ellipse_planner.objective.Objective` with the sets grown by
+        ``margin`` [length] (built once per margin)."""
+        if margin not in self._objectives:
+            self._objectives[margin] = Objective(
+                self.scenario, self.path, dt=self.dt, margin=margin, safe_set=self.safe_set,
+                cost=self.cost, v_max=self.v_max, t_end=self.t_end)
+        return self._objectives[margin]
+
+    def certify(self, x, **options):
+        """:func:`~ellipse_planner.certify.certify` of ``x`` on the window, with the
+        problem's safe set and speed limit."""
+        return certify(self.scenario, x, path=self.path, safe_set=self.safe_set,
+                       v_max=self.v_max, window=self.window, **options)
+
+    def repair(self, candidates, candidate_fun, objective, *, n_certify=10,
+               sampled_safe_only=True):
+        """The repair step (:func:`~ellipse_planner.certify.certify_best`) with the
+        problem's speed limit: the best candidate certified on the window."""
+        return certify_best(self.scenario, candidates, candidate_fun, objective,
+                            n_certify=n_certify, v_max=self.v_max,
+                            sampled_safe_only=sampled_safe_only)
+
+
 def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=None,
          max_attempts=3, n_certify=10, safe_set="box", n_starts=1, minimizer="ga",
-         cost=None, v_max=None, seed="lattice", time_budget=None, progress=None, window=None,
-         start=None, start_velocity=None, terminal=None, x0=None, **options):
+         cost=None, v_max=None, strategy=None, time_budget=None, progress=None, window=None,
+         start=None, start_velocity=None, terminal=None, x0=None, seed=_UNSET, **options):
     """Plan a path through the scenario's moving uncertain ellipses (paper §4).
 
     Parameters
@@ -324,22 +405,31 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     v_max : float, optional
         Speed limit [length/s]: penalised while optimising, and a path whose speed bound
         (over the whole interval) exceeds it is never certified.
-    seed : {"lattice", None}
-        For a :class:`~ellipse_planner.paths.BSplinePath` with a cost other than the paper's
-        (the "smooth pipeline"): ``"lattice"`` (the default) runs the seed stage first: for
-        the length, the straight segment timed so that it keeps off the sets
-        (:data:`DIRECT_ROUTE`, :func:`~ellipse_planner.refine.line_seed`; no path is
-        shorter), then the space-time lattice routes of :data:`SEED_ROUTES` (the shortest,
-        a brisk one, one on a finer lattice, one with a wider berth, one that must differ
-        from the first: another side or another timing;
-        :func:`~ellipse_planner.refine.space_time_seed`), each fitted, refined locally
-        (:func:`~ellipse_planner.refine.refine`) and certified, refined again at a doubled
-        margin when it cuts a corner between samples (not when it stays inside a set at a
-        sample, which a margin does not fix); it keeps the
-        cheapest certified one of the first :data:`N_SEED_CERTIFIED`.  Only when every route
-        fails does the minimizer run, as a fallback (``fallback`` in the result, and
-        ``progress`` is told); its best few members are refined too.  ``None`` skips the
-        seed stage and always runs the minimizer.  Ignored for other families.
+    strategy : str, optional
+        How to search (:data:`STRATEGIES`; default: ``"lattice+refine"`` where the family
+        :attr:`~ellipse_planner.paths.PathFamily.supports_refinement` and the cost is not the
+        paper's, in mode "certified" over the whole horizon, else ``"population"``):
+
+        - ``"population"``: the minimizer, the repair step, the margin doubling (module
+          docstring), the paper's way;
+        - ``"lattice+refine"``, the "smooth pipeline": a warm start (``x0``) if given, then
+          for the length the straight segment timed so that it keeps off the sets
+          (:data:`DIRECT_ROUTE`, :func:`~ellipse_planner.refine.line_seed`; no path is
+          shorter), then the space-time lattice routes of :data:`SEED_ROUTES` (the shortest,
+          a brisk one, one on a finer lattice, one with a wider berth, one that must differ
+          from the first: another side or another timing;
+          :func:`~ellipse_planner.refine.space_time_seed`), each fitted, refined locally
+          (:func:`~ellipse_planner.refine.refine`) and certified, refined again at a doubled
+          margin when it cuts a corner between samples (not when it stays inside a set at a
+          sample, which a margin does not fix); it keeps the cheapest certified one of the
+          first :data:`N_SEED_CERTIFIED`.  Only when every route fails does the minimizer
+          run, as a fallback (``fallback`` in the result, and ``progress`` is told); its best
+          few members are refined too;
+        - ``"population+refine"``: that fallback alone (the minimizer, its best members
+          refined), with no seed stage.
+    seed : {"lattice", None}, deprecated
+        The old name of the choice: ``"lattice"`` is the default strategy, ``None`` is
+        ``"population+refine"`` for a refinable family (a DeprecationWarning says so).
     time_budget : float, optional
         Seconds [s] the smooth pipeline may take (default :data:`FALLBACK_BUDGET`): no new
         lattice route starts once it is spent, the GA fallback stops at its first generation
@@ -394,149 +484,212 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         ``safe_set`` (its name), ``minimizer`` (its name), ``n_starts``, ``start_funs``
         (each start's ``fun``, ``inf`` if not certified; the first is what ``n_starts=1``
         returns), ``attempts`` (runs of the chosen start), ``fallback`` (True when the smooth
-        pipeline's minimizer ran as a fallback after the seed stage; never with ``seed=None``,
-        where it is the planner), ``fallback_runs``, ``seed_routes`` (one dict per
+        pipeline's minimizer ran as a fallback after the seed stage; never with
+        ``"population+refine"``, where it is the planner), ``strategy`` (its name),
+        ``fallback_runs``, ``seed_routes`` (one dict per
         route tried, the warm and direct ones included: ``route``, ``found``, ``certified``,
         ``cost``, ``message``, ``margin``, ``converged``, and ``chosen`` on the one
         returned), ``path`` (the family planned in, started at ``window[0]``), ``window``
         (the certified ``(t0, t_end)``), ``seconds``.
     """
-    t0 = time.perf_counter()
-    scenario = check_scenario(scenario)
-    safe_set = get_safe_set(safe_set)
-    fmin = get_minimizer(minimizer)
+    t_start = time.perf_counter()
     if not isinstance(mode, str) or mode not in MODES:
         raise ValueError(f"mode must be one of {MODES} (got {mode!r})")
+    problem = Problem(scenario, path, safe_set=safe_set, cost=cost, v_max=v_max,
+                      window=window, dt=dt, start=start, start_velocity=start_velocity,
+                      terminal=terminal)
+    strategy = _choose_strategy(problem, strategy, seed, mode)
+    fmin = get_minimizer(minimizer)
     n_starts = check_count("n_starts", n_starts, 1)
     max_attempts = check_count("max_attempts", max_attempts, 1)
     n_certify = check_count("n_certify", n_certify, 1)
-    path = resolve_path(scenario, path)
-    t0, t_end, dt = _window(window, scenario, dt)
-    if window is not None or start is not None or start_velocity is not None \
-            or terminal is not None:
-        path = _started(path, scenario, t0, t_end, start, start_velocity, terminal)
-    base_obj = Objective(scenario, path, dt=dt, safe_set=safe_set, cost=cost, v_max=v_max,
-                         t_end=t_end)
-    cost, v_max = base_obj.cost, base_obj.v_max
-    window = (path.t0, t_end)
-    refined = (path.supports_refinement and cost != "paper" and mode == "certified"
-               and t_end == scenario.horizon)
-    if seed not in (None, "lattice"):
-        raise ValueError(f"seed must be 'lattice' or None (got {seed!r})")
     budget = FALLBACK_BUDGET if time_budget is None else nonneg_number("time_budget",
                                                                        time_budget)
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None (got {type(progress).__name__})")
+    refined = strategy != "population"
     if margin is None:
         margin = (REFINE_MARGIN if refined else DEFAULT_MARGIN) if mode == "certified" else 0.0
     margin = nonneg_number("margin", margin)
     gen = check_rng(rng)
-    paper_obj = base_obj
-    bounds = path.bounds(scenario.domain)
     if x0 is not None:
-        x0 = _warm(path, x0, bounds)
+        x0 = _warm(problem.path, x0, problem.bounds)
         options = {**options, "x0": x0}
-    attempts = 1 if mode == "paper" else max_attempts
-    nit = nfev = 0
-    best = None  # (not certified, fun), x, certificate, last result, margin, runs
+    name = minimizer if isinstance(minimizer, str) else \
+        f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}".lstrip(".")
+    run = _Run(problem=problem, fmin=fmin, name=name, options=options, gen=gen,
+               n_certify=n_certify, attempts=1 if mode == "paper" else max_attempts,
+               budget=budget, progress=progress, x0=x0, mode=mode)
+    best = None  # (not certified, fun), start
     start_funs = []
-    objectives = {0.0: paper_obj}  # the safe sets depend on the margin, not on the start
-    def objective_at(m):
-        if m not in objectives:
-            objectives[m] = Objective(scenario, path, dt=dt, margin=m, safe_set=safe_set,
-                                      cost=cost, v_max=v_max, t_end=t_end)
-        return objectives[m]
-
-    fallback_runs = 0
-    tried = []
     for _ in range(n_starts):
-        chosen = cert = res = None
-        m = margin
-        runs = 0
-        if refined:
-            t_start = time.perf_counter()
-            if seed == "lattice":
-                chosen, cert = _seed_stage(scenario, objective_at, m, gen, v_max, tried,
-                                           t_start + budget, x0)
-            while chosen is None and runs < attempts:
-                left = budget - (time.perf_counter() - t_start)
-                if runs and left <= 0:
-                    break
-                runs += 1
-                fallback_runs += 1
-                if progress is not None:
-                    what = minimizer if isinstance(minimizer, str) else "minimizer"
-                    how = (f"every seed route failed to certify: running the {what} fallback"
-                           if seed == "lattice" else f"seed=None: running the {what}")
-                    progress(f"{how} (margin {m:g}, budget {max(left, 0):.0f} s)")
-                chosen, cert, res = _fallback(scenario, objective_at(m), fmin, gen, options,
-                                              n_certify, v_max, max(left, 0.0), progress)
-                nit += int(getattr(res, "nit", 0))
-                nfev += int(getattr(res, "nfev", 0))
-                if chosen is None:
-                    m *= 2.0
-        while not refined:
-            runs += 1
-            obj = objective_at(m)
-            res = fmin(obj, bounds, rng=gen, **options)
-            nit += int(getattr(res, "nit", 0))
-            nfev += int(getattr(res, "nfev", 0))
-            if mode == "paper":
-                chosen = res.x
-                cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max,
-                               window=window)
-                break
-            chosen, cert = certify_best(scenario, *result_population(res), obj,
-                                        n_certify=n_certify, v_max=v_max)
-            if chosen is not None or runs == attempts:
-                break
-            m *= 2.0
-        if chosen is None:  # certified mode, nothing passed: report the best sampled path
-            chosen = res.x
-            cert = certify(scenario, chosen, path=path, safe_set=safe_set, v_max=v_max,
-                           window=window)
-        key = (not cert.certified, float(paper_obj(np.asarray(chosen)[None])[0]))
+        one = STRATEGIES[strategy](run, margin)
+        if one.chosen is None:  # certified mode, nothing passed: report the best sampled path
+            one.chosen = one.res.x
+            one.cert = problem.certify(one.chosen)
+        key = (not one.cert.certified,
+               float(problem.objective(0.0)(np.asarray(one.chosen)[None])[0]))
         start_funs.append(np.inf if key[0] else key[1])
         if best is None or key < best[0]:
-            best = (key, chosen, cert, res, m, runs)
-    _, chosen, cert, res, m, runs = best
-    rep = paper_obj.report(chosen)
+            best = (key, one)
+    one = best[1]
+    return _result(problem, run, strategy, one, start_funs, n_starts, t_start)
+
+
+@dataclass
+class _Run:
+    """What one call of :func:`plan` hands its strategy (besides the margin)."""
+
+    problem: Problem
+    fmin: object
+    name: str
+    options: dict
+    gen: np.random.Generator
+    n_certify: int
+    attempts: int
+    budget: float
+    progress: object
+    x0: np.ndarray | None
+    mode: str
+    tried: list = field(default_factory=list)  # every seed route tried, over the starts
+    nit: int = 0
+    nfev: int = 0
+    fallback_runs: int = 0
+
+
+@dataclass
+class _Start:
+    """One start's outcome: the path chosen (or None), its certificate, the minimizer's last
+    result (None when a seed route won), the last margin and the minimizer runs."""
+
+    chosen: np.ndarray | None
+    cert: object
+    res: object
+    margin: float
+    runs: int
+
+
+def _population(run, margin):
+    """Strategy ``"population"``: the minimizer, the repair step, the margin doubling."""
+    problem, m, runs = run.problem, margin, 0
+    while True:
+        runs += 1
+        obj = problem.objective(m)
+        res = run.fmin(obj, problem.bounds, rng=run.gen, **run.options)
+        run.nit += int(getattr(res, "nit", 0))
+        run.nfev += int(getattr(res, "nfev", 0))
+        if run.mode == "paper":
+            return _Start(res.x, problem.certify(res.x), res, m, runs)
+        chosen, cert = problem.repair(*result_population(res), obj, n_certify=run.n_certify)
+        if chosen is not None or runs == run.attempts:
+            return _Start(chosen, cert, res, m, runs)
+        m *= 2.0
+
+
+def _refine_loop(run, margin, seed_stage):
+    """The smooth strategies: the seed stage (``seed_stage``), then the budgeted minimizer
+    with its best members refined, the margin doubling."""
+    problem = run.problem
+    t_start = time.perf_counter()
+    chosen = cert = res = None
+    m, runs = margin, 0
+    if seed_stage:
+        chosen, cert = _seed_stage(problem, problem.objective, m, run.gen, run.tried,
+                                   t_start + run.budget, run.x0)
+    while chosen is None and runs < run.attempts:
+        left = run.budget - (time.perf_counter() - t_start)
+        if runs and left <= 0:
+            break
+        runs += 1
+        run.fallback_runs += int(seed_stage)
+        if run.progress is not None:
+            how = (f"every seed route failed to certify: running the {run.name} fallback"
+                   if seed_stage else f"strategy 'population+refine': running the {run.name}")
+            run.progress(f"{how} (margin {m:g}, budget {max(left, 0):.0f} s)")
+        chosen, cert, res = _fallback(problem, problem.objective(m), run.fmin, run.gen,
+                                      run.options, run.n_certify, max(left, 0.0), run.progress)
+        run.nit += int(getattr(res, "nit", 0))
+        run.nfev += int(getattr(res, "nfev", 0))
+        if chosen is None:
+            m *= 2.0
+    return _Start(chosen, cert, res, m, runs)
+
+
+#: How ``plan`` searches, by name (``plan``'s ``strategy``): ``strategy(run, margin)`` for
+#: one start.  A family that cannot be refined is planned with ``"population"``.
+STRATEGIES = {
+    "population": _population,
+    "lattice+refine": lambda run, margin: _refine_loop(run, margin, seed_stage=True),
+    "population+refine": lambda run, margin: _refine_loop(run, margin, seed_stage=False),
+}
+
+
+def _choose_strategy(problem, strategy, seed, mode):
+    """The strategy's name: the given one (checked against the problem), or the default;
+    the deprecated ``seed`` keyword mapped onto it."""
+    smooth = problem.smooth and mode == "certified"
+    if seed is not _UNSET:
+        if seed not in (None, "lattice"):
+            raise ValueError(f"seed must be 'lattice' or None (got {seed!r})")
+        if strategy is not None:
+            raise ValueError("give strategy or the deprecated seed, not both")
+        warnings.warn("plan(seed=...) is deprecated: seed='lattice' is the default strategy, "
+                      "seed=None is strategy='population+refine'", DeprecationWarning,
+                      stacklevel=3)
+        strategy = ("lattice+refine" if seed == "lattice" else "population+refine") \
+            if smooth else "population"
+    if strategy is None:
+        return "lattice+refine" if smooth else "population"
+    if not isinstance(strategy, str) or strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {tuple(STRATEGIES)} (got {strategy!r})")
+    if strategy != "population" and not smooth:
+        raise ValueError(f"strategy {strategy!r} needs a family that supports refinement "
+                         f"(a BSplinePath from rest at t = 0 to the goal, over the whole "
+                         f"horizon), a cost other than the paper's and mode 'certified'; "
+                         f"use 'population'")
+    return strategy
+
+
+def _result(problem, run, strategy, one, start_funs, n_starts, t_start):
+    """``plan``'s OptimizeResult for the chosen start."""
+    chosen, cert, res, m, runs = one.chosen, one.cert, one.res, one.margin, one.runs
+    rep = problem.objective(0.0).report(chosen)
     sample_ok = rep["collisions"] == 0
     success = bool(cert.certified)
-    how = f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}"
-    name = minimizer if isinstance(minimizer, str) else how.lstrip(".")
+    tried = run.tried
     if res is None:
         kept = [e["route"] for e in tried if e.get("chosen")]
         how = {"direct": "(the straight segment, timed)", "warm": "(the warm start)"}
         detail = (f"seed route {kept[0]!r} " if kept else "seed route ") + (
             how.get(kept[0] if kept else None, "(space-time lattice)") + ", refined")
-    elif refined:
-        detail = (f"{name} fallback (every seed route failed to certify): "
-                  if seed == "lattice" else f"{name}: ") + getattr(res, "message", "")
+    elif strategy == "lattice+refine":
+        detail = (f"{run.name} fallback (every seed route failed to certify): "
+                  + getattr(res, "message", ""))
     else:
-        detail = f"{name}: " + getattr(res, "message", "")
+        detail = f"{run.name}: " + getattr(res, "message", "")
+    window = problem.window
     if success:
         message = (f"certified collision-free on [{window[0]:g}, {window[1]:g}] s "
                    f"(clearance >= {cert.clearance:.2g}); {detail}")
-    elif mode == "paper":
+    elif run.mode == "paper":
         message = ("paper mode: the sampled check "
                    + ("passed" if sample_ok else f"found {rep['collisions']} colliding samples")
                    + f", but the path is not certified ({cert.message})")
     else:
         message = ("no certified collision-free path found "
-                   + (f"by {len(tried)} seed routes and " if refined and seed == "lattice"
+                   + (f"by {len(tried)} seed routes and " if strategy == "lattice+refine"
                       else "in ")
-                   + f"{runs} {name} runs (best path: {cert.message})")
+                   + f"{runs} {run.name} runs (best path: {cert.message})")
+    path = problem.path
     return OptimizeResult(
         x=np.asarray(chosen, dtype=float), **rep,
         t_goal=float(path.arrival_time(np.asarray(chosen)[None])[0]), certified=success,
-        certificate=cert, sample_collision_free=sample_ok, nit=nit, nfev=nfev,
+        certificate=cert, sample_collision_free=sample_ok, nit=run.nit, nfev=run.nfev,
         success=success, message=message, history=getattr(res, "history", None), margin=m,
-        mode=mode, safe_set=safe_set.name, minimizer=name, cost=cost, v_max=v_max,
-        path=path, window=window,
-        n_starts=n_starts,
-        start_funs=np.array(start_funs), attempts=runs,
-        fallback=seed == "lattice" and fallback_runs > 0,
-        fallback_runs=fallback_runs if seed == "lattice" else 0, seed_routes=tried,
-        seconds=time.perf_counter() - t0,
+        mode=run.mode, safe_set=problem.safe_set.name, minimizer=run.name, cost=problem.cost,
+        v_max=problem.v_max, path=path, window=window, strategy=strategy,
+        n_starts=n_starts, start_funs=np.array(start_funs), attempts=runs,
+        fallback=strategy == "lattice+refine" and run.fallback_runs > 0,
+        fallback_runs=run.fallback_runs, seed_routes=tried,
+        seconds=time.perf_counter() - t_start,
     )
