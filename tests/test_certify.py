@@ -128,6 +128,7 @@ def _case(draw):
     return sc, path, x, draw(st.sampled_from(["box", "hull", "exact"])), (w0, w1)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(_case())
 def test_no_certified_path_has_a_sample_inside_a_changing_set(case):

@@ -66,6 +66,7 @@ def figures_run(tmp_path_factory):
                            out=tmp / "figs", readme=readme)
 
 
+@pytest.mark.slow
 def test_figures_command_writes_every_figure_and_the_table(figures_run):
     # The figure functions' own tests draw from cheaper data.
     run, out = figures_run, figures_run.out

@@ -90,3 +90,15 @@ def test_no_import_cycle_among_the_packages_modules():
         if node not in state:
             visit(node, [node])
     assert graph["ellipse_planner.checks"] <= set()  # a leaf
+
+
+def test_slow_tests_are_marked_and_make_test_still_runs_them():
+    root = PACKAGE.parents[1]
+    text = (root / "pyproject.toml").read_text(encoding="utf-8")
+    assert '"slow: ' in text
+    make = (root / "Makefile").read_text(encoding="utf-8")
+    target = make.split("\ntest: ", 1)[1].split("\n\n", 1)[0]
+    assert " -m " not in target and "not slow" not in target
+    marked = [p.name for p in (root / "tests").glob("test_*.py")
+              if "@pytest.mark.slow" in p.read_text(encoding="utf-8")]
+    assert {"test_cli.py", "test_sweep.py"} <= set(marked)

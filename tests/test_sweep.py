@@ -217,6 +217,7 @@ def dask_client():
         cluster.close(timeout=30)
 
 
+@pytest.mark.slow
 def test_dask_sweep_survives_a_killed_worker(dask_client, tmp_path):
     out = tmp_path / "sweep.csv"
     tasks = make_tasks(["paper", "gallery:crowd:4:1"], range(3), safe_sets=["box", "hull"],

@@ -40,6 +40,7 @@ import numpy as np
 
 from .broad_phase import ChunkBroadPhase
 from .checks import nonneg_number, positive
+from .measure import refine_peaks
 from .paths import resolve_path, time_grid
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
@@ -550,17 +551,10 @@ class Objective:
         (float, float)
             ``f_max`` [length] and ``t_max`` [s].
         """
-        from scipy.optimize import minimize_scalar
-
         x = self.path.check_x(np.asarray(x, dtype=float).reshape(1, -1))
         f = self.obstacle_function(x)[0]
         if not self.scenario.obstacles:
             return -np.inf, 0.0
-        t = self.t
-        inner = np.r_[False, (f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:]), False]
-        inner[0], inner[-1] = f[0] >= f[1], f[-1] >= f[-2]
-        peaks = np.flatnonzero(inner)
-        peaks = peaks[np.argsort(-f[peaks], kind="stable")][:int(n_peaks)]
         obstacles = self.scenario.obstacles
 
         def value(tk):
@@ -570,14 +564,7 @@ class Objective:
             u, v = grid.body(p[0], p[1], o, ti)
             return float(grid.values(u, v, o, ti).max())
 
-        best = (float(f.max()), float(t[int(np.argmax(f))]))
-        for i in peaks:
-            lo, hi = t[max(i - 1, 0)], t[min(i + 1, t.size - 1)]
-            res = minimize_scalar(lambda tk: -value(tk), bounds=(lo, hi), method="bounded",
-                                  options={"xatol": xtol})
-            if -res.fun > best[0]:
-                best = (float(-res.fun), float(res.x))
-        return best
+        return refine_peaks(self.t, f, value, n_peaks=n_peaks, xtol=xtol)
 
     def report(self, x):
         """Everything about one path ``x`` (n_free,): a dict of numbers for humans and JSON.

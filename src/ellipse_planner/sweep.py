@@ -42,7 +42,7 @@ import json
 import math
 import os
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -62,6 +62,7 @@ __all__ = [
     "make_tasks",
     "plan_fields",
     "read_rows",
+    "run_seeds",
     "run_sweep",
     "run_task",
     "sweep_executor",
@@ -113,6 +114,44 @@ class Task:
     def theta_bound(self):
         """``theta_bound_deg`` in [rad], or ``None``."""
         return None if self.theta_bound_deg is None else float(np.deg2rad(self.theta_bound_deg))
+
+
+def run_seeds(scenario, seeds, *, executor=None, progress=None, **options):
+    """``[plan(scenario, rng=s, **options) for s in seeds]``: one result per seed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    seeds : iterable of int
+    executor : concurrent.futures.Executor, optional
+        Runs the seeds in parallel: a ``ProcessPoolExecutor``, or a Dask cluster's
+        ``distributed.Client(address).get_executor()`` (the executors
+        :mod:`ellipse_planner.sweep` runs on).  The results are the same as without it, seed
+        for seed (``tests/test_sweep.py`` checks both): each run depends only on its seed.
+        ``seconds`` is each run's own time.
+    progress : object with an ``update(n)`` method, optional
+        Advanced by one as each run finishes (in any order), e.g. an
+        :class:`ellipse_planner.viz.progress.Progress` or a ``tqdm`` bar; the results do not
+        depend on it.
+    **options
+        Passed to :func:`~ellipse_planner.planner.plan` (``minimizer``, its options,
+        ``mode``, ``safe_set``, ...).
+    """
+    seeds = [int(s) for s in seeds]
+    if executor is None:
+        out = []
+        for s in seeds:
+            out.append(plan(scenario, rng=s, **options))
+            if progress is not None:
+                progress.update(1)
+        return out
+    futures = [executor.submit(plan, scenario, rng=s, **options) for s in seeds]
+    if progress is not None:
+        for f in as_completed(futures):
+            f.result()  # the first failure is raised here, as below
+            progress.update(1)
+    return [f.result() for f in futures]
+
 
 
 def make_tasks(scenarios=("paper",), seeds=(0,), *, h=(None,), k=(None,),

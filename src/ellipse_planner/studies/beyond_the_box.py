@@ -38,8 +38,9 @@ def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024):
     out = {name: np.empty((len(scenario.obstacles), t.size)) for name in ("true", *safe_sets)}
     for i, o in enumerate(scenario.obstacles):
         theta = o.theta(t)
+        bounds = o.bounds(t)  # the uncertainty at each time (issue 20)
         for j, th in enumerate(theta):
-            args = (o.a, o.b, float(th), o.h, o.k, o.theta_bound)
+            args = (o.a, o.b, float(th), *(float(v[j]) for v in bounds))
             out["true"][i, j] = uncertain_set_area(*args, n_psi=n_psi).area
             for s in safe_sets:
                 out[s][i, j] = safe_set_area(*args, s, n_psi=4 * n_psi)

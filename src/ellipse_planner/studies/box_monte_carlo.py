@@ -195,9 +195,10 @@ def conservativeness_over_time(obstacle, t, *, n_psi=1024, rtol=1e-4):
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     _, _, theta = obstacle.nominal(t)
+    h, k, tb = (v.ravel() for v in obstacle.bounds(t))  # the uncertainty at each time
     rows = np.array([
-        conservativeness(obstacle.a, obstacle.b, th, obstacle.h, obstacle.k,
-                         obstacle.theta_bound, n_psi=n_psi, rtol=rtol)
-        for th in theta.ravel()
+        conservativeness(obstacle.a, obstacle.b, th, h[i], k[i], tb[i], n_psi=n_psi,
+                         rtol=rtol)
+        for i, th in enumerate(theta.ravel())
     ]).reshape(t.shape + (5,))
     return ConservativenessSeries(t, *np.moveaxis(rows, -1, 0))

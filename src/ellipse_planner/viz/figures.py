@@ -309,7 +309,9 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
     trail = path.positions(x[None], np.linspace(0, path.t_goal, CURVE_SAMPLES))[0]
     robot = path.positions(x[None], times)[0]
     gen = np.random.default_rng(rng)
-    offsets = [sample_admissible(gen, 1, o.h, o.k, o.theta_bound) for o in scenario.obstacles]
+    # one admissible offset per obstacle, drawn as a fraction of its bounds and scaled by
+    # the bounds at each frame's time (the same offset for constant bounds, issue 20)
+    unit = [sample_admissible(gen, 1, 1.0, 1.0, 1.0) for _ in scenario.obstacles]
     fig, ax = plt.subplots(figsize=(4.6, 4.8))
     frame_domain(ax, scenario)
     ax.plot(trail[:, 0], trail[:, 1], color="0.6", lw=1.0)
@@ -330,7 +332,8 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
             xc, yc, th, a_rb, b_rb = (float(np.ravel(v)[0]) for v in o.box(tk))
             boxes[j].set_data(*box_corners(a_rb, b_rb, th, xc, yc).T)
             nominal[j].set_data(*ellipse_points(o.a, o.b, th, xc, yc, n=90).T)
-            xu, yu, tu = (float(v[0]) for v in offsets[j])
+            xu, yu, tu = (float(u[0]) * float(np.ravel(b)[0])
+                          for u, b in zip(unit[j], o.bounds(tk), strict=True))
             actual[j].set_xy(ellipse_points(o.a, o.b, th + tu, xc + xu, yc + yu, n=90))
         dot.set_data([robot[i, 0]], [robot[i, 1]])
         stamp.set_text(f"t = {times[i]:.2f} s")
@@ -392,11 +395,11 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
             col = cmap(norm(tk))
             for o in scenario.obstacles:
                 xc, yc, th = (float(np.ravel(v)[0]) for v in o.nominal(np.array([tk])))
-                rho = safe_set_radius(psi, o.a, o.b, th, o.h, o.k, o.theta_bound, name)
+                h, k, tb = (float(np.ravel(v)[0]) for v in o.bounds(np.array([tk])))
+                rho = safe_set_radius(psi, o.a, o.b, th, h, k, tb, name)
                 ax.plot(xc + rho * np.cos(psi), yc + rho * np.sin(psi), color=col, lw=1.0)
                 if show_exact and o.a > 0 and o.b > 0:
-                    r_true, _ = uncertain_set_radius(psi, o.a, o.b, th, o.h, o.k,
-                                                     o.theta_bound, rtol=1e-4)
+                    r_true, _ = uncertain_set_radius(psi, o.a, o.b, th, h, k, tb, rtol=1e-4)
                     ax.fill(xc + r_true * np.cos(psi), yc + r_true * np.sin(psi), color=col,
                             alpha=0.3, lw=0)
             ax.plot(*rk, "o", color=col, ms=6, mec="k")
