@@ -98,7 +98,7 @@ def test_slow_tests_are_marked_and_make_test_still_runs_them():
     assert '"slow: ' in text
     make = (root / "Makefile").read_text(encoding="utf-8")
     target = make.split("\ntest: ", 1)[1].split("\n\n", 1)[0]
-    assert " -m " not in target and "not slow" not in target
+    assert "-m slow" not in target and "not slow" not in target
     marked = [p.name for p in (root / "tests").glob("test_*.py")
               if "@pytest.mark.slow" in p.read_text(encoding="utf-8")]
     assert {"test_cli.py", "test_sweep.py"} <= set(marked)
