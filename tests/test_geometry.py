@@ -304,3 +304,24 @@ def test_bad_input_property(bad, which):
     kw[which] = bad
     with pytest.raises(ValueError, match=which):
         uncertain_box(**kw)
+
+
+def test_one_body_frame_transform():
+    """Issue 20: the body-frame transform is written once (geometry.body_frame) and the
+    package's copies are gone."""
+    import re
+    from pathlib import Path
+
+    import ellipse_planner
+    from ellipse_planner.geometry import body_frame
+
+    u, v = body_frame(np.array([1.0]), np.array([0.0]), np.cos(0.5), np.sin(0.5))
+    np.testing.assert_allclose(np.hypot(u, v), 1.0)
+    np.testing.assert_allclose(np.arctan2(v, u), -0.5)
+    copies = []
+    for path in Path(ellipse_planner.__file__).parent.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        copies += [f"{path.name}: {m.group(0)}" for m in re.finditer(
+            r"\w+ \* c \+ \w+ \* s\w*,\s*\w+ \* c - \w+ \* s\w*", text)
+            if path.name != "geometry.py" or "return" not in text[m.start() - 8:m.start()]]
+    assert copies == []

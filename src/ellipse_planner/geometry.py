@@ -33,6 +33,7 @@ from .checks import broadcast_shapes, check_box_params, finite, nonneg, real_arr
 __all__ = [
     "AreaEstimate",
     "Conservativeness",
+    "body_frame",
     "conservativeness",
     "ellipse_extent",
     "ellipse_points",
@@ -89,6 +90,17 @@ def ellipse_extent(a, b, lo, hi):
     best = np.where(has_zero, np.maximum(best, a * a), best)
     best = np.where(has_half, np.maximum(best, b * b), best)
     return _scalar(np.sqrt(best))
+
+
+def body_frame(dx, dy, c, s):
+    """World offsets ``(dx, dy)`` from an ellipse's centre in its body frame, ``(u, v)``,
+    for the rotation's cosine ``c`` and sine ``s``: ``u = dx c + dy s``, ``v = dy c - dx s``.
+
+    The one body-frame transform of the package (the safe sets, the objective, the
+    refinement, the distances): the same floating-point operations everywhere, so every
+    caller gets the same bits for the same point.
+    """
+    return dx * c + dy * s, dy * c - dx * s
 
 
 def uncertain_box(a, b, theta, h, k, theta_bound):
@@ -611,9 +623,7 @@ def ellipse_signed_distance(px, py, a, b, theta=0.0, xc=0.0, yc=0.0):
     broadcast_shapes(px=px, py=py, a=a, b=b, theta=theta, xc=xc, yc=yc)
     if (a == 0).any() or (b == 0).any():
         raise ValueError("ellipse_signed_distance needs a > 0 and b > 0")
-    dx, dy = px - xc, py - yc
-    c, s = np.cos(theta), np.sin(theta)
-    u, v = np.abs(c * dx + s * dy), np.abs(-s * dx + c * dy)
+    u, v = (np.abs(w) for w in body_frame(px - xc, py - yc, np.cos(theta), np.sin(theta)))
     swap = b > a  # work with e0 >= e1 by exchanging the axes
     e0, e1 = np.maximum(a, b), np.minimum(a, b)
     y0, y1 = np.where(swap, v, u), np.where(swap, u, v)

@@ -40,6 +40,7 @@ import numpy as np
 
 from .broad_phase import ChunkBroadPhase
 from .checks import nonneg_number, positive
+from .geometry import body_frame
 from .measure import refine_peaks
 from .paths import resolve_path, time_grid
 from .safe_sets import get_safe_set
@@ -504,7 +505,7 @@ class Objective:
         dx = px.reshape(n_rows, _CHUNK)[row, j] - blk[r, 0, j]
         dy = py.reshape(n_rows, _CHUNK)[row, j] - blk[r, 1, j]
         c, s = blk[r, 2, j], blk[r, 3, j]
-        inside[r, j] = self.safe_set.inside(self.grid, dx * c + dy * s, dy * c - dx * s, oi[r],
+        inside[r, j] = self.safe_set.inside(self.grid, *body_frame(dx, dy, c, s), oi[r],
                                             ci[r] * _CHUNK + j)
 
     def __call__(self, x):

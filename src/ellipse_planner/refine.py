@@ -41,6 +41,7 @@ import numpy as np
 
 from .checks import nonneg, positive
 from .fixed_order import cholesky_solve, dot, matmul, matvec
+from .geometry import body_frame
 from .safe_sets import BoxSet
 
 __all__ = ["fit_to_samples", "lattice_spacing", "line_seed", "refine", "space_time_seed"]
@@ -515,7 +516,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 keep = np.abs(dys) < reach[oi, tj]
                 oi, tj, dxs, dys = oi[keep], tj[keep], dxs[keep], dys[keep]
                 c, sn = grid.cos[oi, tj], grid.sin[oi, tj]
-                u, v = dxs * c + dys * sn, dys * c - dxs * sn
+                u, v = body_frame(dxs, dys, c, sn)
                 keep = ((np.abs(u) < grid.half_u[oi, tj] + delta)
                         & (np.abs(v) < grid.half_v[oi, tj] + delta))
                 oi, tj, u, v = oi[keep], tj[keep], u[keep], v[keep]

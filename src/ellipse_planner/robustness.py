@@ -73,7 +73,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .checks import check_count, check_rng, nonneg_number, real_array
-from .geometry import ellipse_signed_distance, in_uncertain_set
+from .geometry import body_frame, ellipse_signed_distance, in_uncertain_set
 from .paths import resolve_path, time_grid
 from .scenario_model import check_scenario
 
@@ -298,8 +298,7 @@ def _bounds(px, py, a, b, th, xc, yc, steps=_NEWTON_STEPS):
 
 def _block_bounds(px, py, a, b, th, xc, yc, steps):
     dx, dy = px - xc, py - yc
-    c, s = np.cos(th), np.sin(th)
-    u, v = np.abs(c * dx + s * dy), np.abs(c * dy - s * dx)
+    u, v = (np.abs(w) for w in body_frame(dx, dy, np.cos(th), np.sin(th)))
     ua, vb = u / a, v / b
     level = np.hypot(ua, vb)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -76,7 +76,7 @@ from __future__ import annotations
 import numpy as np
 
 from .checks import check_count, nonneg, nonneg_number
-from .geometry import ellipse_extent, uncertain_box
+from .geometry import body_frame, ellipse_extent, uncertain_box
 
 __all__ = [
     "N_DIRECTIONS",
@@ -209,8 +209,7 @@ class SafeSetGrid:
     def body(self, px, py, o, ti):
         """Body-frame coordinates ``(u, v)`` of world points of obstacles ``o`` at ``t[ti]``."""
         dx, dy = px - self.xc[o, ti], py - self.yc[o, ti]
-        c, s = self.cos[o, ti], self.sin[o, ti]
-        return dx * c + dy * s, dy * c - dx * s
+        return body_frame(dx, dy, self.cos[o, ti], self.sin[o, ti])
 
     def values(self, u, v, o, ti):
         """Margin function (positive inside) at body-frame points of obstacles ``o`` at
@@ -382,8 +381,7 @@ class BoxSet(SafeSet):
         # The paper's box in the form certify has always used (bit for bit).
         xc, yc, th, a_rb, b_rb = obstacle.box(t)
         dx, dy = p[:, 0] - xc, p[:, 1] - yc
-        c, s = np.cos(th), np.sin(th)
-        u, v = dx * c + dy * s, dy * c - dx * s
+        u, v = body_frame(dx, dy, np.cos(th), np.sin(th))
         g = np.maximum(np.abs(u) - a_rb - margin, np.abs(v) - b_rb - margin)
         return g, np.hypot(dx, dy)
 
