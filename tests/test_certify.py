@@ -1,5 +1,5 @@
-"""Continuous-time certificates against uncertainty that changes with time, on any window
-(issue 20).
+"""Continuous-time certificates, mirrors :mod:`ellipse_planner.certify`: the paper's boxes,
+and uncertainty that changes with time, on any window (issue 20).
 
 The paper's bounds are constant; a growing or tabulated model moves the safe set's
 boundary by itself, which :meth:`SafeSet.lipschitz` must bound, or a path that enters the
@@ -17,15 +17,18 @@ from hypothesis import strategies as st
 
 from ellipse_planner import certify
 from ellipse_planner.geometry import uncertain_box
-from ellipse_planner.paths import BSplinePath
+from ellipse_planner.objective import Objective
+from ellipse_planner.paths import BSplinePath, SplinePath
+from ellipse_planner.planner import plan
 from ellipse_planner.safe_sets import safe_set_value
-from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
+from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid, paper_scenario
 from ellipse_planner.uncertainty import Bounded, Growing, Tabulated
 
 # A straight B-spline to the goal at 5 s, then a wait there until the horizon (10 s).
 PATH = BSplinePath(4, 5, t_goal=5.0)
 X_LINE = np.r_[np.linspace(0, 1, 5)[1:-1], np.linspace(0, 1, 5)[1:-1]]
 SIGMA = 0.08 / 9.99  # h(t) = SIGMA t: the box reaches the goal at t = 9.99 s
+X0 = np.array([0.3, 0.6, 0.9, 0.05, 0.3, 0.7])  # the paper's six coefficients
 
 
 def _goal_scene(uncertainty):
@@ -158,3 +161,42 @@ def test_certify_proves_any_window():
         certify(sc, X_LINE, path=PATH, window=(3.0, 3.0))
     with pytest.raises(ValueError, match="two finite times"):
         certify(sc, X_LINE, path=PATH, window=(0.0, np.inf))
+
+
+# --- the paper's box, constant bounds ----------------------------------------------------
+
+
+def test_sampling_misses_a_collision_that_certify_catches():
+    # A small static obstacle on the path, between the samples t = 1.00 s and 1.01 s.
+    p = SplinePath.paper()
+    centre = p.positions(X0[None], [1.005])[0, 0]
+    tiny = Obstacle("tiny", 0.0004, 0.0004, Sinusoid(centre[0]), Sinusoid(centre[1]),
+                    Sinusoid(0.0))
+    sc = Scenario(obstacles=(tiny,))
+    obj = Objective(sc, dt=0.01)
+    assert obj.collisions(X0[None])[0] == 0  # the paper's sampled check passes
+    cert = certify(sc, X0)
+    assert not cert.certified and cert.reason == "collision" and cert.obstacle == "tiny"
+    assert 1.0 < cert.t_fail < 1.005
+
+
+def test_certify_proves_a_clear_path_and_finds_first_entry():
+    sc = paper_scenario()
+    obj = Objective(sc)
+    cert = certify(sc, X0)
+    f = obj.obstacle_function(X0[None])[0]
+    first_sample = obj.t[np.argmax(f > 0)]
+    assert not cert.certified and cert.reason == "collision"
+    assert first_sample - 0.01 <= cert.t_fail <= first_sample
+    empty = Scenario(obstacles=())
+    assert certify(empty, X0).certified
+
+
+def test_certified_clearance_is_a_lower_bound_of_dense_sampling():
+    sc = paper_scenario()
+    res = plan(sc, rng=1)
+    assert res.certified
+    t = np.linspace(0, 7, 700_001)
+    pos = SplinePath.paper().positions(res.x[None], t)[0]
+    f = np.max([safe_set_value(o, pos[:, 0], pos[:, 1], t) for o in sc.obstacles], axis=0)
+    assert -f.max() >= res.certificate.clearance

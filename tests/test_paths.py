@@ -1,5 +1,6 @@
-"""Path families started at any moment (issue 20, item 3): a clamped B-spline from
-``(t0, position, velocity)``, with the goal or a free end, mirrors :mod:`ellipse_planner.paths`.
+"""Path families (§2, §4), mirrors :mod:`ellipse_planner.paths`: the paper's family, and
+families started at any moment (issue 20, item 3): a clamped B-spline from
+``(t0, position, velocity)``, with the goal or a free end.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from hypothesis import strategies as st
 from ellipse_planner.paths import BSplinePath, SplinePath
 
 coord = st.floats(-1.0, 2.0)
+X0 = np.array([0.3, 0.6, 0.9, 0.05, 0.3, 0.7])  # the paper's six coefficients
 
 
 @settings(max_examples=60, deadline=None)
@@ -123,3 +125,59 @@ def test_warm_start_onto_a_later_start_follows_the_old_path():
     assert gap < 0.02  # the same route, within what 4 free control points can follow
     with pytest.raises(ValueError, match="cannot warm-start"):
         SplinePath.paper().warm_start(first, x)
+
+
+# --- the paper's family -------------------------------------------------------------------
+
+
+def test_paper_path_goal_coefficient_and_timing():
+    p = SplinePath.paper()
+    assert (p.n_basis, p.n_free, p.t_goal) == (4, 6, 7.0)
+    coef = p.coefficients(X0)
+    np.testing.assert_allclose(coef[0, :, 3], 2.0 - coef[0, :, 2])  # x_N = 2 - x_{N-1}
+    pos = p.positions(X0, [0.0, 2.0, 4.0, 6.0, 7.0, 9.0])[0]
+    np.testing.assert_allclose(pos, [[0, 0], [0.3, 0.05], [0.6, 0.3], [0.9, 0.7], [1, 1], [1, 1]],
+                               atol=1e-15)
+
+
+@pytest.mark.parametrize("order, knots", [(2, np.arange(0, 11, 2.0)), (3, np.arange(0, 11, 2.0)),
+                                          (4, np.linspace(0, 12, 10)), (3, [0, 1, 3, 4, 7, 9, 10])])
+def test_other_orders_reach_start_and_goal(order, knots):
+    p = SplinePath(knots=knots, order=order, start=(0.1, 0.2), goal=(0.9, 0.7))
+    x = np.random.default_rng(0).uniform(0, 1, (30, p.n_free))
+    pos = p.positions(x, [0.0, p.t_goal, p.t_goal + 1.0])
+    np.testing.assert_allclose(pos[:, 0], [[0.1, 0.2]] * 30, atol=1e-12)
+    np.testing.assert_allclose(pos[:, 1], [[0.9, 0.7]] * 30, atol=1e-12)
+    np.testing.assert_allclose(pos[:, 2], pos[:, 1])
+
+
+def test_positions_are_vectorized_and_match_scipy_bspline():
+    from scipy.interpolate import BSpline
+
+    p = SplinePath.paper()
+    x = np.random.default_rng(1).uniform(0, 1, (7, 6))
+    t = np.linspace(2, 7, 51)
+    pos = p.positions(x, t)
+    assert pos.shape == (7, 51, 2)
+    coef = p.coefficients(x)
+    ref = BSpline(p.knots, coef[3, 0], 1)(t)
+    np.testing.assert_allclose(pos[3, :, 0], ref, atol=1e-14)
+
+
+def test_speed_bound_bounds_the_speed():
+    for p in (SplinePath.paper(), SplinePath(order=3), SplinePath(order=4,
+                                                                    knots=np.linspace(0, 12, 9))):
+        x = np.random.default_rng(2).uniform(0, 1, (40, p.n_free))
+        t = np.linspace(0, p.t_goal, 40001)
+        pts = p.positions(x, t)
+        speed = np.hypot(*np.diff(pts, axis=1).transpose(2, 0, 1)).max(axis=1) / (t[1] - t[0])
+        assert np.all(speed <= p.speed_bound(x) * (1 + 1e-9))
+
+
+def test_path_bad_input():
+    with pytest.raises(ValueError, match="x must have shape"):
+        SplinePath.paper().coefficients(np.zeros((2, 5)))
+    with pytest.raises(ValueError, match="t_goal"):
+        SplinePath(t_goal=9.5)
+    with pytest.raises(ValueError, match="knots"):
+        SplinePath(knots=[0, 2, 1, 4, 6])
