@@ -132,8 +132,8 @@ def _bounds(obstacle, t, n_axes, n_axes_angle=None):
     uncertainty is constant (the paper's case, the same bits as ever), else arrays shaped
     ``t.shape + (1,) * n_axes`` (``n_axes_angle`` for ``theta_bound``, default the same) that
     broadcast against that many trailing table axes."""
-    if obstacle.uncertainty.constant:
-        return obstacle.h, obstacle.k, obstacle.theta_bound
+    if obstacle.constant_bounds is not None:
+        return obstacle.constant_bounds
     n_axes_angle = n_axes if n_axes_angle is None else n_axes_angle
     return tuple(np.reshape(v, np.shape(t) + (1,) * n)
                  for v, n in zip(obstacle.bounds(t), (n_axes, n_axes, n_axes_angle),
@@ -332,9 +332,10 @@ class SafeSet:
         ``t`` may be omitted only for constant uncertainty.
         """
         omega = obstacle.theta.speed_bound()
+        held = obstacle.constant_bounds
+        if held is not None:
+            return v_rel + (radius + np.hypot(held[0], held[1])) * omega
         u = obstacle.uncertainty
-        if u.constant:
-            return v_rel + (radius + np.hypot(obstacle.h, obstacle.k)) * omega
         if t is None:
             raise ValueError(f"lipschitz: obstacle {obstacle.name!r}'s uncertainty changes "
                              f"with time, so the times t are needed")

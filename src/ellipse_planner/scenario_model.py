@@ -182,13 +182,22 @@ class Obstacle:
             object.__setattr__(self, attr, value)
         for attr in ("a", "b"):
             _bounded(f"{name}.{attr}", getattr(self, attr))
+        # The constant bounds, once (the certificate reads them every round): not a field.
+        held = (tuple(float(v) for v in uncertainty.bounds(0.0)) if uncertainty.constant
+                else None)
+        object.__setattr__(self, "_held", held)
+
+    @property
+    def constant_bounds(self):
+        """``(h, k, theta_bound)`` when the uncertainty never changes, else ``None``."""
+        return self._held
 
     def _constant(self, attr):
-        u = self.uncertainty
-        if not u.constant:
-            raise ValueError(f"obstacle {self.name!r}: its {u.name!r} uncertainty changes with "
-                             f"time, so it has no single {attr}; use obstacle.bounds(t)")
-        return float(dict(zip(("h", "k", "theta_bound"), u.bounds(0.0), strict=True))[attr])
+        if self._held is None:
+            raise ValueError(f"obstacle {self.name!r}: its {self.uncertainty.name!r} "
+                             f"uncertainty changes with time, so it has no single {attr}; "
+                             f"use obstacle.bounds(t)")
+        return self._held[("h", "k", "theta_bound").index(attr)]
 
     @property
     def h(self):
@@ -217,10 +226,7 @@ class Obstacle:
         """The paper's bounding box at times ``t`` (§3.1): ``(xc, yc, theta, a_rb, b_rb)``,
         with the uncertainty bounds at those times."""
         xc, yc, th = self.nominal(t)
-        if self.uncertainty.constant:
-            h, k, tb = self.h, self.k, self.theta_bound
-        else:
-            h, k, tb = self.bounds(np.asarray(t, dtype=float))
+        h, k, tb = self._held or self.bounds(np.asarray(t, dtype=float))
         a_rb, b_rb = uncertain_box(self.a, self.b, th, h, k, tb)
         return xc, yc, th, np.asarray(a_rb), np.asarray(b_rb)
 
