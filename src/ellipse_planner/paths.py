@@ -798,12 +798,10 @@ class BSplinePath(PathFamily):
         t = np.asarray(t, dtype=float).ravel()
         D = self.arrival_time(x) - self.t0  # (P,) [s]
         s = (t[None, :] - self.t0) / D[:, None]  # (P, T)
-        out = np.empty((pts.shape[0], t.size, 2))
-        for p in range(pts.shape[0]):
-            d = self.basis_derivative_at(s[p]) @ pts[p]  # (T, 2) [length / unit s]
-            moving = (s[p] >= 0.0) & (s[p] < 1.0)
-            out[p] = np.where(moving[:, None], d / D[p], 0.0)
-        return out
+        dB = self.basis_derivative_at(s.ravel()).reshape(s.shape + (self.n_control,))
+        d = np.einsum("ptn,pna->pta", dB, pts)  # (P, T, 2) [length / unit s]
+        moving = (s >= 0.0) & (s < 1.0)
+        return np.where(moving[..., None], d / D[:, None, None], 0.0)
 
     def derivative_control_points(self, x):
         """Control points of the velocity ``(P, n - 1, 2)`` [length/s] (class Notes)."""
