@@ -59,3 +59,15 @@ def test_straight_line_has_length_sqrt2_and_no_obstacles_means_no_collisions():
     x = np.array([2 / 7, 4 / 7, 6 / 7] * 2)
     assert obj.path_length(x[None])[0] == pytest.approx(np.sqrt(2), rel=1e-12)
     assert obj.collisions(x[None])[0] == 0
+
+
+def test_the_papers_fitness_is_added_in_the_papers_order():
+    """PL + CF + ||x||, left to right, to the last bit: the GA ranks on these numbers, so a
+    different order of the same sum changes which of two near-equal members survives (it
+    moved notebook 03's medians once)."""
+    rng = np.random.default_rng(0)
+    X = rng.uniform(0, 1, (2000, 6))
+    obj = Objective(paper_scenario(), margin=0.004)
+    expected = obj.path_length(X) + obj.collisions(X) + np.sqrt(np.einsum("pi,pi->p", X, X))
+    assert (obj.collisions(X) > 0).sum() > 100
+    np.testing.assert_array_equal(obj(X), expected)

@@ -67,6 +67,12 @@ class Cost:
         paths' lengths (computed only when called)."""
         raise NotImplementedError
 
+    def fitness(self, objective, x, length, cf):
+        """The fitness before the speed penalty: :meth:`value` plus the collision count
+        ``cf`` ``(P,)`` (a cost whose formula puts CF elsewhere overrides this, so that the
+        sum is evaluated in the formula's order, to the last bit)."""
+        return self.value(objective, x, length) + cf
+
     def local(self, path, x, pts, T, grad=None, hess=None, smoothing=0.0):
         """The cost of one path of a refinable family (its parameters ``x``, control
         polygon ``pts`` ``(n, 2)`` and arrival ``T``), adding its gradient over ``x`` into
@@ -128,6 +134,10 @@ class PaperCost(Cost):
 
     def value(self, objective, x, length):
         return length() + np.sqrt(np.einsum("pi,pi->p", x, x))
+
+    def fitness(self, objective, x, length, cf):
+        # the paper's PL + CF + ||x||, added left to right as the paper writes it
+        return length() + cf + np.sqrt(np.einsum("pi,pi->p", x, x))
 
     def local(self, path, x, pts, T, grad=None, hess=None, smoothing=0.0):
         value = _length_local(path, pts, grad, hess, smoothing)
@@ -518,7 +528,7 @@ class Objective:
         by_coef = getattr(self.path, "length_of_coefficients", None)
         length = (lambda: by_coef(coef)) if by_coef and coef is not None else \
             (lambda: self.path_length(x))
-        fit = self.cost_model.value(self, x, length) + cf
+        fit = self.cost_model.fitness(self, x, length, cf)
         if self.cost_to_go:
             fit = fit + self.distance_to_go(x) / (self.v_max if self.cost == "time" else 1.0)
         return fit + self.speed_penalty(x)
