@@ -163,10 +163,7 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     min_step = positive("min_step", min_step)
     n_initial = check_count("n_initial", n_initial, 1)
     max_evaluations = check_count("max_evaluations", max_evaluations, 1)
-    x = path.check_x(x)
-    if x.shape[0] != 1:
-        raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
-    x = x[0]
+    x = path.check_one(x)
     v_path = float(path.speed_bound(x[None, :])[0])
     v_lim = None if v_max is None else float(positive("v_max", v_max))
     if v_lim is not None and not v_path <= v_lim:

@@ -23,10 +23,12 @@ __all__ = [
     "check_count",
     "check_rng",
     "finite",
+    "lookup",
     "nonneg",
     "nonneg_number",
     "positive",
     "real_array",
+    "register",
 ]
 
 
@@ -108,6 +110,30 @@ def bound_number(name, value):
     if out > MAX_MAGNITUDE:
         raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} (got {value!r})")
     return out
+
+
+def register(registry, name, entry, what):
+    """``registry[name] = entry`` under the package's one duplicate policy: ``name`` must be a
+    non-empty string that is not taken (a ValueError naming the ``what`` otherwise, never a
+    silent replacement); returns ``entry``.  Every registry (safe sets, minimizers, path
+    families, the gallery, uncertainty models, costs) registers through it."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"a {what} needs a non-empty string name (got {name!r})")
+    if name in registry:
+        raise ValueError(f"{what} {name!r} is already registered")
+    registry[name] = entry
+    return entry
+
+
+def lookup(registry, value, kind, name):
+    """``value`` itself if it is a ``kind``, the registered entry for a name, or a ValueError
+    naming the argument ``name`` and the registered choices (every ``get_*`` of a
+    registry)."""
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, str) and value in registry:
+        return registry[value]
+    raise ValueError(f"{name} must be one of {tuple(registry)} (got {value!r})")
 
 
 def positive(name, value):

@@ -55,7 +55,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import bound_number, check_count
+from .checks import bound_number, check_count, register
 from .geometry import uncertain_box
 from .scenario import (
     Obstacle,
@@ -262,10 +262,7 @@ def register_gallery_scenario(name, entry):
         raise ValueError(f"name must be a non-empty string without ':' (got {name!r})")
     if not isinstance(entry, GalleryEntry):
         raise TypeError(f"entry must be a GalleryEntry (got {type(entry).__name__})")
-    if name in GALLERY:
-        raise ValueError(f"gallery scenario {name!r} is already registered")
-    GALLERY[name] = entry
-    return entry
+    return register(GALLERY, name, entry, "gallery scenario")
 
 
 def _seed_generator(rng):

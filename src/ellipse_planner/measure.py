@@ -214,9 +214,7 @@ def worst_case_distance(scenario, x, *, path=None, atol=1e-6, rtol=0.05, n_initi
     rtol = nonneg_number("rtol", rtol)
     n_initial = check_count("n_initial", n_initial, 1)
     max_evaluations = check_count("max_evaluations", max_evaluations, 1)
-    x = path.check_x(x)
-    if x.shape[0] != 1:
-        raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
+    x = path.check_one(x)[None, :]
     obstacles = scenario.obstacles
     if not obstacles:
         return WorstCase(np.inf, np.inf, float("nan"), "", 0)

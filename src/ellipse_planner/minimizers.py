@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import OptimizeResult, differential_evolution
 
 from . import ga
-from .checks import check_count
+from .checks import check_count, register
 
 __all__ = ["MINIMIZERS", "de_minimize", "get_minimizer", "register_minimizer", "result_population"]
 
@@ -96,14 +96,9 @@ MINIMIZERS = {"ga": ga.minimize, "de": de_minimize}
 
 def register_minimizer(name, minimizer):
     """Add ``minimizer`` (the contract of the module docstring) to :data:`MINIMIZERS`."""
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"name must be a non-empty string (got {name!r})")
     if not callable(minimizer):
         raise TypeError(f"minimizer must be callable (got {minimizer!r})")
-    if name in MINIMIZERS:
-        raise ValueError(f"minimizer {name!r} is already registered")
-    MINIMIZERS[name] = minimizer
-    return minimizer
+    return register(MINIMIZERS, name, minimizer, "minimizer")
 
 
 def get_minimizer(minimizer):

@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 
 from .broad_phase import ChunkBroadPhase
-from .checks import nonneg_number, positive
+from .checks import lookup, nonneg_number, positive, register
 from .geometry import body_frame
 from .measure import refine_peaks
 from .paths import resolve_path, time_grid
@@ -176,12 +176,7 @@ def register_cost(cost):
         cost = cost()
     if not isinstance(cost, Cost):
         raise TypeError(f"cost must be a Cost (got {type(cost).__name__})")
-    if not isinstance(cost.name, str) or not cost.name:
-        raise ValueError(f"a cost needs a non-empty string name (got {cost.name!r})")
-    if cost.name in COSTS:
-        raise ValueError(f"cost {cost.name!r} is already registered")
-    COSTS[cost.name] = cost
-    return cost
+    return register(COSTS, cost.name, cost, "cost")
 
 
 for _cls in (PaperCost, LengthCost, ArrivalTimeCost):
@@ -190,11 +185,7 @@ for _cls in (PaperCost, LengthCost, ArrivalTimeCost):
 
 def get_cost(cost):
     """The registered :class:`Cost` for a name (or a Cost, returned as it is)."""
-    if isinstance(cost, Cost):
-        return cost
-    if isinstance(cost, str) and cost in COSTS:
-        return COSTS[cost]
-    raise ValueError(f"cost must be one of {tuple(COSTS)} (got {cost!r})")
+    return lookup(COSTS, cost, Cost, "cost")
 #: Fitness added per [length/s] of speed bound above ``v_max`` (plus 1, one sample's CF).
 SPEED_PENALTY = 10.0
 

@@ -37,7 +37,7 @@ import abc
 import numpy as np
 from scipy.interpolate import BSpline
 
-from .checks import positive, real_array
+from .checks import positive, real_array, register
 from .fixed_order import matmul
 
 __all__ = [
@@ -168,6 +168,14 @@ class PathFamily(abc.ABC):
     def linear_basis(self, t):
         """``None``, or a basis ``(T, N)`` with positions ``start + coefficients(x) @ basis.T``."""
         return None
+
+    def check_one(self, x):
+        """One path's parameters ``(n_free,)``: :meth:`check_x`, and a ValueError unless
+        ``x`` is a single path."""
+        x = self.check_x(x)
+        if x.shape[0] != 1:
+            raise ValueError(f"x must be one path of shape ({self.n_free},) (got {x.shape})")
+        return x[0]
 
     def check_x(self, x):
         """``x`` as a finite float array ``(P, n_free)``; a ValueError naming ``x`` if not."""
@@ -872,14 +880,9 @@ def register_path_family(name, factory):
     the gallery, uncertainty models), this one refuses a duplicate rather than replace the
     family silently.
     """
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"name must be a non-empty string (got {name!r})")
     if not callable(factory):
         raise TypeError(f"factory must be callable (got {factory!r})")
-    if name in PATH_FAMILIES:
-        raise ValueError(f"path family {name!r} is already registered")
-    PATH_FAMILIES[name] = factory
-    return factory
+    return register(PATH_FAMILIES, name, factory, "path family")
 
 
 def get_path(name, scenario, **options):

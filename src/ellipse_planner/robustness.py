@@ -459,10 +459,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
                         CURVE_TOLERANCE if curve_tolerance is None else curve_tolerance,
                         allow_inf=True)
     path = resolve_path(scenario, path)
-    x = path.check_x(x)
-    if x.shape[0] != 1:
-        raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
-    x = x[0]
+    x = path.check_one(x)
     rng = check_rng(rng)
     t = _sample_times(window, path, scenario, dt)
     T = t.size
@@ -589,9 +586,7 @@ def samples_in_uncertain_set(scenario, x, *, dt=0.01, path=None, window=None):
     """
     scenario = check_scenario(scenario)
     path = resolve_path(scenario, path)
-    x = path.check_x(x)
-    if x.shape[0] != 1:
-        raise ValueError(f"x must be one path of shape ({path.n_free},) (got {x.shape})")
+    x = path.check_one(x)[None, :]
     t = _sample_times(window, path, scenario, dt)
     pos = path.positions(x, t)[0]
     hit = np.zeros(t.size, dtype=bool)

@@ -75,7 +75,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import check_count, nonneg, nonneg_number
+from .checks import check_count, lookup, nonneg, nonneg_number, register
 from .geometry import body_frame, ellipse_extent, uncertain_box
 
 __all__ = [
@@ -511,21 +511,12 @@ def register_safe_set(safe_set):
         safe_set = safe_set()
     if not isinstance(safe_set, SafeSet):
         raise TypeError(f"safe_set must be a SafeSet (got {type(safe_set).__name__})")
-    if not isinstance(safe_set.name, str) or not safe_set.name:
-        raise ValueError(f"a safe set needs a non-empty string name (got {safe_set.name!r})")
-    if safe_set.name in SAFE_SETS:
-        raise ValueError(f"safe set {safe_set.name!r} is already registered")
-    SAFE_SETS[safe_set.name] = safe_set
-    return safe_set
+    return register(SAFE_SETS, safe_set.name, safe_set, "safe set")
 
 
 def get_safe_set(safe_set):
     """The :class:`SafeSet` for a registered name (or an instance, returned as it is)."""
-    if isinstance(safe_set, SafeSet):
-        return safe_set
-    if isinstance(safe_set, str) and safe_set in SAFE_SETS:
-        return SAFE_SETS[safe_set]
-    raise ValueError(f"safe_set must be one of {tuple(SAFE_SETS)} (got {safe_set!r})")
+    return lookup(SAFE_SETS, safe_set, SafeSet, "safe_set")
 
 
 for _cls in (BoxSet, HullSet, ExactSet):

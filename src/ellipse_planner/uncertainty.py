@@ -39,7 +39,7 @@ import dataclasses
 
 import numpy as np
 
-from .checks import MAX_MAGNITUDE, bound_number, nonneg, nonneg_number, real_array
+from .checks import MAX_MAGNITUDE, bound_number, nonneg, nonneg_number, real_array, register
 
 __all__ = ["UNCERTAINTY_MODELS", "Bounded", "Growing", "Tabulated", "Uncertainty",
            "exact_degrees", "get_uncertainty_model", "register_uncertainty_model",
@@ -332,13 +332,7 @@ def register_uncertainty_model(cls):
         raise TypeError(f"an uncertainty model must be an Uncertainty subclass (got {cls!r})")
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"uncertainty model {cls.__name__} must be a dataclass")
-    if not isinstance(cls.name, str) or not cls.name:
-        raise ValueError(f"an uncertainty model needs a non-empty string name (got "
-                         f"{cls.name!r})")
-    if cls.name in UNCERTAINTY_MODELS:
-        raise ValueError(f"uncertainty model {cls.name!r} is already registered")
-    UNCERTAINTY_MODELS[cls.name] = cls
-    return cls
+    return register(UNCERTAINTY_MODELS, cls.name, cls, "uncertainty model")
 
 
 for _cls in (Bounded, Growing, Tabulated):
