@@ -373,7 +373,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     rng : int or numpy.random.Generator, optional
         Seed or generator; the same seed gives the identical result.
     dt : float
-        Sample step [s] of the objective's time grid on ``[0, t_goal]``, ``> 0``, at most
+        Sample step [s] of the objective's time grid on ``[t0, t_goal]`` (``t0`` the
+        window's start, 0 by default), ``> 0``, at most
         :data:`~ellipse_planner.paths.MAX_STEPS` steps.
     mode : {"certified", "paper"}
         See the module docstring.
