@@ -171,3 +171,15 @@ def test_a_warm_start_from_the_previous_plan_is_refined_and_kept():
     # the minimizer's contract: the GA's best is never worse than its warm start
     res = plan(sc, path=fam, v_max=1.5, rng=0, seed=None, x0=cold.x, max_generations=3)
     assert res.fun <= Objective(sc, fam, v_max=1.5)(cold.x[None])[0] + 1e-12
+
+
+def test_problem_takes_the_issues_positional_order():
+    from ellipse_planner.paths import get_path
+    from ellipse_planner.planner import Problem
+
+    sc = paper_scenario()
+    fam = get_path("bspline", sc)
+    pr = Problem(sc, fam, "hull", "length", 1.5, (0.0, 10.0))
+    assert (pr.safe_set.name, pr.cost, pr.v_max, pr.window) == ("hull", "length", 1.5,
+                                                                (0.0, 10.0))
+    assert pr.smooth and pr.path is fam

@@ -584,13 +584,17 @@ class BSplinePath(PathFamily):
         is kept when it is after ``t0``."""
         t0 = float(t0)
         t_goal = self.t_goal if t_goal is None else float(t_goal)
+        terminal = self.terminal if terminal is None else terminal
+        if (t0, t_goal, terminal) == (self.t0, self.t_goal, self.terminal) \
+                and start_velocity is None and self.start_velocity is None \
+                and np.array_equal(np.asarray(start, dtype=float), self.start):
+            return self  # the family as it is
         t_min = None
         if self.free_arrival and t0 < self.t_min < t_goal:
             t_min = self.t_min
         return BSplinePath(self.order, self.n_control, start=start, goal=self.goal,
                            t_goal=t_goal, free_arrival=self.free_arrival, t_min=t_min,
-                           t0=t0, start_velocity=start_velocity,
-                           terminal=self.terminal if terminal is None else terminal)
+                           t0=t0, start_velocity=start_velocity, terminal=terminal)
 
     def __repr__(self):
         timing = (f"arrival in [{self.t_min:g}, {self.t_goal:g}] s" if self.free_arrival

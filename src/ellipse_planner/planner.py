@@ -317,8 +317,8 @@ class Problem:
         whole horizon: the smooth strategies apply.
     """
 
-    def __init__(self, scenario, path=None, *, safe_set="box", cost=None, v_max=None,
-                 window=None, dt=0.01, start=None, start_velocity=None, terminal=None):
+    def __init__(self, scenario, path=None, safe_set="box", cost=None, v_max=None,
+                 window=None, *, dt=0.01, start=None, start_velocity=None, terminal=None):
         self.scenario = check_scenario(scenario)
         self.safe_set = get_safe_set(safe_set)
         path = resolve_path(self.scenario, path)
