@@ -200,3 +200,18 @@ def test_certified_clearance_is_a_lower_bound_of_dense_sampling():
     pos = SplinePath.paper().positions(res.x[None], t)[0]
     f = np.max([safe_set_value(o, pos[:, 0], pos[:, 1], t) for o in sc.obstacles], axis=0)
     assert -f.max() >= res.certificate.clearance
+
+
+def test_a_free_arrival_past_its_bound_is_certified_while_it_still_moves():
+    """Issue 21, item 3: ``x[-1] = 6`` with ``t_goal = 5`` used to be checked as a wait at
+    speed 0 on [5, horizon] while the robot still moved; a small box on the path at 5.47 s
+    was "proved" clear.  The motion now lasts until the path's own arrival."""
+    path = BSplinePath(4, 7, t_goal=5.0, free_arrival=True)
+    x = np.r_[np.linspace(0.15, 0.85, 5), np.linspace(0.15, 0.85, 5), 6.0]
+    c = path.positions(x[None], [5.47])[0, 0]
+    o = Obstacle("B", 0.002, 0.002, Sinusoid(c[0]), Sinusoid(c[1]), Sinusoid(0.0),
+                 h=0.002, k=0.002)
+    cert = certify(Scenario(obstacles=(o,)), x, path=path)
+    assert not cert.certified and cert.reason == "collision" and 5.4 < cert.t_fail < 5.47
+    with pytest.raises(ValueError, match="not after the family's start"):
+        certify(Scenario(obstacles=(o,)), np.r_[x[:-1], 0.0], path=path)

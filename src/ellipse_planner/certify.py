@@ -164,6 +164,10 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     n_initial = check_count("n_initial", n_initial, 1)
     max_evaluations = check_count("max_evaluations", max_evaluations, 1)
     x = path.check_one(x)
+    arrival = float(path.arrival_time(x[None, :])[0])
+    if not arrival > path.t0:
+        raise ValueError(f"x arrives at {arrival!r} s, not after the family's start "
+                         f"t0 = {path.t0:g} s")
     v_path = float(path.speed_bound(x[None, :])[0])
     v_lim = None if v_max is None else float(positive("v_max", v_max))
     if v_lim is not None and not v_path <= v_lim:
@@ -181,12 +185,15 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
                          f"(got {speeds[i]!r})")
     if not obstacles:
         return Certificate(True, None, None, "certified", np.inf, 0, v_path, v_lim)
-    # The window cut into the wait at the start (before the family's t0), the path to
-    # t_goal, then the wait at its end, where the robot is still.
+    # The window cut into the wait at the start (before the family's t0), the path to its
+    # arrival, then the wait at its end, where the robot is still.  The motion ends at
+    # t_goal or at the path's own arrival, whichever is later: a free arrival outside the
+    # family's bounds (x[-1] > t_goal) still moves until it arrives (issue 21).
+    t_move = max(path.t_goal, arrival)
     w0, w1 = _window(window, path, scenario)
     pieces = [(max(lo, w0), min(hi, w1), v) for lo, hi, v in
-              ((-np.inf, path.t0, 0.0), (path.t0, path.t_goal, v_path),
-               (path.t_goal, np.inf, 0.0)) if max(lo, w0) < min(hi, w1)]
+              ((-np.inf, path.t0, 0.0), (path.t0, t_move, v_path),
+               (t_move, np.inf, 0.0)) if max(lo, w0) < min(hi, w1)]
     lo, hi, v_rob, who = [], [], [], []
     room = max_evaluations  # what the first round may evaluate
     for t0, t1, v in pieces:
