@@ -52,7 +52,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .checks import check_count, nonneg_number, positive, real_array
-from .paths import resolve_path
+from .paths import check_window, resolve_path
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
 
@@ -190,7 +190,7 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     # t_goal or at the path's own arrival, whichever is later: a free arrival outside the
     # family's bounds (x[-1] > t_goal) still moves until it arrives (issue 21).
     t_move = max(path.t_goal, arrival)
-    w0, w1 = _window(window, path, scenario)
+    w0, w1 = check_window(window, path, scenario.horizon)
     pieces = [(max(lo, w0), min(hi, w1), v) for lo, hi, v in
               ((-np.inf, path.t0, 0.0), (path.t0, t_move, v_path),
                (t_move, np.inf, 0.0)) if max(lo, w0) < min(hi, w1)]
@@ -275,20 +275,6 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         return Certificate(False, t_fail, names[i], reason, worst, evaluations, v_path, v_lim)
     clearance = lowest_bound if np.isfinite(lowest_bound) else np.inf
     return Certificate(True, None, None, "certified", clearance, evaluations, v_path, v_lim)
-
-
-def _window(window, path, scenario):
-    """The window ``(t0, t1)`` [s] to prove: the given one, checked, or the default."""
-    if window is None:
-        t0, t1 = float(path.t0), float(scenario.horizon)
-    else:
-        w = real_array("window", window)
-        if w.shape != (2,) or not np.all(np.isfinite(w)):
-            raise ValueError(f"window must be (t0, t1), two finite times [s] (got {window!r})")
-        t0, t1 = float(w[0]), float(w[1])
-    if not t0 < t1:
-        raise ValueError(f"window must have t0 < t1 (got t0 = {t0:g}, t1 = {t1:g} s)")
-    return t0, t1
 
 
 def _enters(t_fail, t_inside, i, undecided, min_step):

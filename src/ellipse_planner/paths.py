@@ -896,6 +896,21 @@ def get_path(name, scenario, **options):
     return check_horizon(PATH_FAMILIES[name](scenario, **options), scenario)
 
 
+def check_window(window, path, horizon):
+    """``(t0, t1)`` [s] of a window to prove or study: the given one (two finite times,
+    ``t0 < t1``) or, for ``None``, the family's start to ``horizon``."""
+    if window is None:
+        t0, t1 = float(path.t0), float(horizon)
+    else:
+        w = real_array("window", window)
+        if w.shape != (2,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"window must be (t0, t1), two finite times [s] (got {window!r})")
+        t0, t1 = float(w[0]), float(w[1])
+    if not t0 < t1:
+        raise ValueError(f"window must have t0 < t1 (got t0 = {t0:g}, t1 = {t1:g} s)")
+    return t0, t1
+
+
 def check_horizon(path, scenario):
     """``path`` if it arrives by the scenario's horizon, else a ValueError naming both."""
     if path.t_goal > scenario.horizon * (1 + 1e-12):

@@ -274,10 +274,8 @@ def _started(path, scenario, t0, t_end, start, start_velocity, terminal):
     ``t_end`` (exactly at ``t_end`` with a free terminal)."""
     start = scenario.start if start is None else start
     terminal = path.terminal if terminal is None else terminal
-    if not (terminal == "goal" and path.t0 < path.t_goal <= t_end and path.t_goal > t0):
-        t_goal = t_end
-    else:
-        t_goal = path.t_goal
+    # keep the family's arrival when it still lies in the window; else arrive by its end
+    t_goal = path.t_goal if terminal == "goal" and t0 < path.t_goal <= t_end else t_end
     started = path.starting(t0, start, start_velocity, terminal=terminal, t_goal=t_goal)
     if started.t_goal > t_end * (1 + 1e-12):
         raise ValueError(f"the family arrives at {started.t_goal:g} s, after the window's end "

@@ -74,7 +74,7 @@ import numpy as np
 
 from .checks import check_count, check_rng, nonneg_number, real_array
 from .geometry import body_frame, ellipse_signed_distance, in_uncertain_set
-from .paths import resolve_path, time_grid
+from .paths import check_window, resolve_path, time_grid
 from .scenario_model import check_scenario
 
 __all__ = ["CHUNK_ELEMENTS", "CURVE_TOLERANCE", "MAX_CURVES", "MAX_RUNS", "PERTURBATIONS",
@@ -558,14 +558,7 @@ def robustness(scenario, x, *, runs=500, perturbation="constant", rng=None, dt=0
 
 def _sample_times(window, path, scenario, dt):
     """The study's sample times on ``window`` (default ``(path.t0, horizon)``)."""
-    if window is None:
-        t0, t1 = float(path.t0), float(scenario.horizon)
-    else:
-        w = real_array("window", window)
-        if w.shape != (2,) or not np.all(np.isfinite(w)) or not w[0] < w[1]:
-            raise ValueError(f"window must be (t0, t1), finite times with t0 < t1 [s] "
-                             f"(got {window!r})")
-        t0, t1 = float(w[0]), float(w[1])
+    t0, t1 = check_window(window, path, scenario.horizon)
     return t0 + time_grid(t1 - t0, dt)
 
 

@@ -140,6 +140,14 @@ def _bounds(obstacle, t, n_axes, n_axes_angle=None):
                                  strict=True))
 
 
+def _rotation_edges(theta_bound, n_rotations):
+    """The ends of the ``J`` equal pieces of ``[-theta_bound, theta_bound]`` along a last
+    axis, made non-decreasing: for a bound of a few subnormals ``linspace`` can round a
+    step backwards, and every piece must have ``lo <= hi`` (otherwise the same numbers)."""
+    edges = np.linspace(-theta_bound, theta_bound, n_rotations + 1, axis=-1)
+    return np.maximum.accumulate(edges, axis=-1)
+
+
 def _slab_penalty(support, cos, sin, u, v):
     """Inside penalty ``1 / sum_i z_i^-2`` of the polygon ``{|n_i . p| <= H_i}`` and its
     partial derivatives along ``u`` and ``v``, where the ``z_i`` are the ``2 D`` slacks
@@ -462,7 +470,7 @@ class ExactSet(HullSet):
         supports = np.empty(grid.theta.shape + (self.n_rotations, al.size))  # (O, T, J, K/2)
         for i, ob in enumerate(obstacles):
             h, k, tb = _bounds(ob, grid.t, 2, 0)
-            edges = np.linspace(-tb, tb, self.n_rotations + 1, axis=-1)  # (..., J + 1)
+            edges = _rotation_edges(tb, self.n_rotations)  # (..., J + 1)
             supports[i] = _supports(ob.a, ob.b, grid.theta[i], h, k, al[None, :],
                                     edges[..., :-1, None], edges[..., 1:, None])
         grid.tables["supports_exact"] = supports + grid.margin
@@ -491,7 +499,7 @@ class ExactSet(HullSet):
         rho = super().radius(psi, a, b, theta, h, k, theta_bound)
         rel = np.asarray(psi, dtype=float)[..., None] - theta
         al = _alphas(self.n_directions, with_box=True)
-        edges = np.linspace(-theta_bound, theta_bound, self.n_rotations + 1)
+        edges = _rotation_edges(theta_bound, self.n_rotations)
         pieces = np.stack([_polygon_radius(rel, al, _supports(a, b, theta, h, k, al, lo, hi))
                            for lo, hi in zip(edges[:-1], edges[1:], strict=True)])
         return np.minimum(rho, pieces.max(axis=0))
