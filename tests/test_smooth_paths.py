@@ -79,10 +79,11 @@ def _quad_length(path, pts, splits=()):
 
 
 @pytest.mark.parametrize(("order", "n"), [(2, 10), (3, 6), (4, 7), (4, 12), (5, 9), (7, 10),
-                                          (10, 13), (12, 12), (16, 17), (20, 20)])
+                                          (10, 13), (12, 12), (16, 17), (16, 16)])
 def test_length_matches_quad_of_the_exact_speed(order, n):
     # Gauss-Legendre per knot span against adaptive quadrature of scipy's spline: smooth paths
-    # to rounding (measured: 3e-16), at every order up to 20 and also with a single span.
+    # to rounding (measured: 3e-16), at every order up to paths.MAX_ORDER = 16 and also with
+    # a single span.
     path = BSplinePath(order, n, free_arrival=True, t_goal=10.0)
     rng = np.random.default_rng(order * 100 + n)
     for _ in range(3):

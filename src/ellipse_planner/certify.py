@@ -23,7 +23,11 @@ uncertainty bounds on the interval, and the rates are the uncertainty model's
 paper's ``L``).  So on an interval with midpoint ``t_m`` and half-width ``w``,
 ``g >= g(t_m) - L w``: if that is positive the interval is proved clear; if ``g(t_m) <= 0``
 the path is inside the box at ``t_m``; otherwise the interval is halved.  Only intervals
-near a box are refined.
+near a box are refined.  The computed positions are within ``e`` [length] of the exact
+curve (the family's ``position_error``, ``paths.POSITION_RTOL`` of its scale, checked
+against scipy's ``BSpline``) and every clearance here is 1-Lipschitz in the position, so
+both tests are made with ``e`` to spare: clear when ``g(t_m) - L w > e``, inside when
+``g(t_m) <= -e``.
 
 Safe sets (:mod:`ellipse_planner.safe_sets`): the clearance and the bound come from the
 set's ``clearance`` and ``lipschitz`` methods.  For ``"hull"`` and ``"exact"`` the
@@ -169,6 +173,11 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
         raise ValueError(f"x arrives at {arrival!r} s, not after the family's start "
                          f"t0 = {path.t0:g} s")
     v_path = float(path.speed_bound(x[None, :])[0])
+    # positions are within tol of the exact curve, and every clearance is 1-Lipschitz in the
+    # position: what is proved is a clearance beyond tol (paths.POSITION_RTOL)
+    tol = float(path.position_error(x[None, :])[0])
+    if not tol >= 0:
+        raise ValueError(f"path.position_error(x) must be >= 0 (got {tol!r})")
     v_lim = None if v_max is None else float(positive("v_max", v_max))
     if v_lim is not None and not v_path <= v_lim:
         return Certificate(False, 0.0, None, "speed limit", -np.inf, 0, v_path, v_lim)
@@ -246,11 +255,11 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
                                           half[sel])
         evaluations += mid.size
         worst = min(worst, float(g.min()))
-        bound = g - lip * half
+        bound = g - lip * half - tol
         clear = bound > 0.0
         if clear.any():
             lowest_bound = min(lowest_bound, float(bound[clear].min()))
-        hit = g <= 0.0
+        hit = g <= -tol
         np.minimum.at(t_inside, who[hit], mid[hit])
         stuck = ~hit & ~clear & (2.0 * half <= min_step)
         undecided.append((lo[stuck], hi[stuck], who[stuck]))

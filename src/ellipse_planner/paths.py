@@ -41,7 +41,11 @@ from .checks import positive, real_array, register
 from .fixed_order import matmul
 
 __all__ = [
+    "MAX_CONTROL_POINTS",
+    "MAX_ORDER",
     "MAX_STEPS",
+    "POSITION_RTOL",
+    "POWER_BASIS_MAX_ORDER",
     "PATH_FAMILIES",
     "BSplinePath",
     "PathFamily",
@@ -169,6 +173,14 @@ class PathFamily(abc.ABC):
         """``None``, or a basis ``(T, N)`` with positions ``start + coefficients(x) @ basis.T``."""
         return None
 
+    def position_error(self, x):
+        """A bound [length] on how far :meth:`positions` of each path ``x`` may be from the
+        exact curve at any time, ``(P,)``: ``POSITION_RTOL`` times the path's scale (default
+        ``max(1, |start|, |goal|)``; the splines use their control points).  A certificate
+        proves clearance beyond it (:func:`~ellipse_planner.certify.certify`)."""
+        scale = max(1.0, float(np.abs(self.start).max()), float(np.abs(self.goal).max()))
+        return np.full(self.check_x(x).shape[0], POSITION_RTOL * scale)
+
     def check_one(self, x):
         """One path's parameters ``(n_free,)``: :meth:`check_x`, and a ValueError unless
         ``x`` is a single path."""
@@ -231,8 +243,9 @@ class SplinePath(PathFamily):
         if isinstance(order, bool) or int(order) != order:
             raise ValueError(f"order must be an integer >= 1 (got {order!r})")
         order = int(order)
-        if order < 1:
-            raise ValueError(f"order must be >= 1 (got {order})")
+        if order < 2:
+            raise ValueError(f"order must be >= 2 (got {order}; order 1 would jump between "
+                             f"coefficients)")
         if knots.ndim != 1 or not np.all(np.isfinite(knots)) or np.any(np.diff(knots) < 0):
             raise ValueError("knots must be a finite, non-decreasing 1-D sequence")
         self.degree = order - 1
@@ -252,6 +265,17 @@ class SplinePath(PathFamily):
         self.t_goal = float(t_goal)
         if not knots[0] < self.t_goal <= knots[-order]:
             raise ValueError(f"t_goal must be in ({knots[0]}, {knots[-order]}] (got {t_goal})")
+        # A knot repeated ``order`` times or more makes the spline jump there (it is
+        # C^(order - 1 - multiplicity)), and no speed bound covers a jump: refused up to the
+        # arrival (after it the robot waits, whatever the basis does).
+        values, counts = np.unique(knots, return_counts=True)
+        jumps = values[(counts >= order) & (values <= self.t_goal)]
+        if jumps.size:
+            times = f"{order - 1} time{'s' * (order > 2)}"
+            raise ValueError(f"knots: {jumps[0]:g} is repeated "
+                             f"{counts[values == jumps[0]][0]} times; at order {order} a "
+                             f"knot may repeat at most {times} before t_goal, or the path "
+                             f"jumps there")
         at0 = self.basis(np.array([knots[0]]))[0]
         if np.any(np.abs(at0) > 1e-12):
             raise ValueError("every basis function must vanish at the first knot (the start)")
@@ -319,6 +343,13 @@ class SplinePath(PathFamily):
         mat = self.positions_matrix(t)  # (T, N)
         return self.start + np.einsum("pan,tn->pta", coef, mat)
 
+    def position_error(self, x):
+        """:meth:`PathFamily.position_error`: the positions are ``start + sum_i c_i B_i`` with
+        scipy's basis (de Boor's recursion; the functions sum to at most 1), so the scale is
+        ``max(1, |start| + max_i |c_i|)``."""
+        coef = np.abs(self.coefficients(x)).max(axis=(1, 2))
+        return POSITION_RTOL * np.maximum(1.0, np.abs(self.start).max() + coef)
+
     def length(self, x):
         """Path length ``(P,)`` [length] over ``[0, t_goal]``.
 
@@ -350,6 +381,8 @@ class SplinePath(PathFamily):
         coef = np.concatenate([np.zeros(coef.shape[:2] + (1,)), coef], axis=2)
         i = np.arange(-1, self.n_basis - 1)
         span = self.knots[i + order] - self.knots[i + 1]
+        # span = 0 only where ``order`` knots coincide, which __init__ refuses before t_goal
+        # (a jump); after it the robot waits.
         with np.errstate(divide="ignore", invalid="ignore"):
             d = (order - 1) * np.diff(coef, axis=2) / np.where(span > 0, span, np.inf)
         return np.hypot(d[:, 0], d[:, 1]).max(axis=1)
@@ -386,6 +419,74 @@ def _span_polynomials(knots, order):
             polys = new
         out[j] = np.array(polys).T
     return out
+
+
+#: The highest order whose basis :class:`BSplinePath` evaluates from the span polynomials of
+#: :func:`_span_polynomials` (Horner's rule on the power basis, fast).  Their conditioning
+#: worsens with the order: measured against scipy's ``BSpline`` on random control polygons
+#: in the unit square, the largest position error is 7e-16 at order 4, 4e-14 at 8, 2e-12 at
+#: 12, 3e-10 at 16, 2e-8 at 20, 5e-4 at 30 and 24 at 40 (issue 21).  Above it the basis
+#: comes from the Cox-de Boor triangle (:func:`_cox_de_boor`), de Boor's stable recursion
+#: of convex combinations, accurate at every order.
+POWER_BASIS_MAX_ORDER = 8
+#: The largest order and number of control points :class:`BSplinePath` accepts: beyond them
+#: the refinement's dense Newton steps and the lattice's fits grow past a planning cycle's
+#: seconds, with nothing gained for a path from start to goal.
+MAX_ORDER = 16
+MAX_CONTROL_POINTS = 64
+#: The stated accuracy of ``positions``: within ``POSITION_RTOL * max(1, max |P_i|)``
+#: [length] of the exact curve, ``P_i`` the control points (or the coefficients and the
+#: start of a :class:`SplinePath`).  Checked against scipy's ``BSpline`` in the tests;
+#: :func:`~ellipse_planner.certify.certify` proves clearance beyond it
+#: (:meth:`PathFamily.position_error`).
+POSITION_RTOL = 1e-12
+
+
+def _cox_de_boor(knots, order, s, first):
+    """The ``order`` B-splines non-zero on each sample's span, ``(S, order)``: values at
+    ``s`` (S,) of ``B_first .. B_{first + order - 1}``, ``first`` (S,) the span's first one
+    (``knots[first + order - 1] <= s < knots[first + order]``, or ``s`` at the last knot).
+
+    The triangle of The NURBS Book's algorithm A2.2 (de Boor's recursion), vectorised over
+    the samples: each new value is a convex combination of the last ones, so the rounding
+    stays at a few units in the last place whatever the order, and element-wise arithmetic
+    only (no BLAS).
+    """
+    s = np.asarray(s, dtype=float)
+    i = np.asarray(first) + order - 1  # knots[i] <= s < knots[i + 1]
+    vals = np.zeros((s.size, order))
+    vals[:, 0] = 1.0
+    left = np.zeros((s.size, order))
+    right = np.zeros((s.size, order))
+    for r in range(1, order):
+        left[:, r] = s - knots[i + 1 - r]
+        right[:, r] = knots[i + r] - s
+        saved = np.zeros(s.size)
+        for q in range(r):
+            temp = vals[:, q] / (right[:, q + 1] + left[:, r - q])
+            vals[:, q] = saved + right[:, q + 1] * temp
+            saved = left[:, r - q] * temp
+        vals[:, r] = saved
+    return vals
+
+
+def _cox_de_boor_derivative(knots, order, s, first):
+    """``d/ds`` of :func:`_cox_de_boor`'s functions, ``(S, order)``: from the order below,
+    ``B'_{g,k} = (k - 1) (B_{g,k-1} / (t_{g+k-1} - t_g) - B_{g+1,k-1} / (t_{g+k} - t_{g+1}))``."""
+    first = np.asarray(first)
+    if order == 1:
+        return np.zeros((np.size(s), 1))
+    low = _cox_de_boor(knots, order - 1, s, first + 1)  # B_{first+1 .. first+order-1, k-1}
+    g = first[:, None] + np.arange(order)
+    lo = knots[g + order - 1] - knots[g]  # (S, order)
+    hi = knots[g + order] - knots[g + 1]
+    a = np.zeros((first.size, order))
+    b = np.zeros((first.size, order))
+    a[:, 1:] = low  # B_{g, k-1}
+    b[:, :-1] = low  # B_{g+1, k-1}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(lo > 0, a / lo, 0.0) - np.where(hi > 0, b / hi, 0.0)
+    return (order - 1) * out
 
 
 #: The 16-point Gauss-Legendre rule on ``[-1, 1]``: its positive nodes and their weights (the
@@ -504,6 +605,12 @@ class BSplinePath(PathFamily):
         if n < order:
             raise ValueError(f"control_points must be >= the order: a clamped spline of order "
                              f"{order} needs at least {order} control points (got {n})")
+        if order > MAX_ORDER:
+            raise ValueError(f"order must be <= {MAX_ORDER} (got {order}): higher orders are "
+                             f"not planned or certified here (paths.MAX_ORDER)")
+        if n > MAX_CONTROL_POINTS:
+            raise ValueError(f"control_points must be <= {MAX_CONTROL_POINTS} (got {n}; "
+                             f"paths.MAX_CONTROL_POINTS)")
         self.order, self.degree, self.n_control = int(order), int(order) - 1, int(n)
         self.start = np.asarray(start, dtype=float)
         self.goal = np.asarray(goal, dtype=float)
@@ -612,6 +719,8 @@ class BSplinePath(PathFamily):
         s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, 1.0)
         j = np.clip(np.searchsorted(self._breaks, s, side="right") - 1, 0,
                     self._breaks.size - 2)
+        if self.order > POWER_BASIS_MAX_ORDER:  # de Boor's recursion: accurate at any order
+            return j, _cox_de_boor(self.knots, self.order, s, j)
         u = s - self._breaks[j]
         # Horner's rule on the span's polynomials: vals = sum_m u^m C[j, m, :]
         coef = self._poly[j]  # (S, k, k): [power, function]
@@ -637,12 +746,15 @@ class BSplinePath(PathFamily):
         s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, 1.0)
         j = np.clip(np.searchsorted(self._breaks, s, side="right") - 1, 0,
                     self._breaks.size - 2)
-        u = s - self._breaks[j]
-        # Horner's rule on the derivative's coefficients m C[j, m, :] (element-wise only)
-        coef = self._poly[j]
-        dvals = (self.order - 1) * coef[:, -1]
-        for m in range(self.order - 2, 0, -1):
-            dvals = dvals * u[:, None] + m * coef[:, m]
+        if self.order > POWER_BASIS_MAX_ORDER:  # de Boor's recursion: accurate at any order
+            dvals = _cox_de_boor_derivative(self.knots, self.order, s, j)
+        else:
+            u = s - self._breaks[j]
+            # Horner's rule on the derivative's coefficients m C[j, m, :] (element-wise only)
+            coef = self._poly[j]
+            dvals = (self.order - 1) * coef[:, -1]
+            for m in range(self.order - 2, 0, -1):
+                dvals = dvals * u[:, None] + m * coef[:, m]
         out = np.zeros((s.size, self.n_control))
         np.put_along_axis(out, j[:, None] + np.arange(self.order), dvals, axis=1)
         return out
@@ -785,6 +897,17 @@ class BSplinePath(PathFamily):
             s = (t - self.t0) / (self.t_goal - self.t0)
             return np.einsum("tn,pna->pta", self._basis(s), pts)
         T = self.arrival_time(x) - self.t0  # the durations [s]
+        if self.order > POWER_BASIS_MAX_ORDER:
+            # de Boor's basis at each path's own normalised times, then the span's points
+            sn = np.clip(((t[None, :] - self.t0) / T[:, None]).ravel(), 0.0, 1.0)
+            first, vals = self._local(sn)
+            rows = np.repeat(np.arange(pts.shape[0]), t.size)[:, None]
+            local = pts[rows, first[:, None] + np.arange(self.order)]  # (P T, order, 2)
+            out = vals[:, 0, None] * local[:, 0]  # a sum in a fixed order (no BLAS, no SIMD)
+            for m in range(1, self.order):
+                out += vals[:, m, None] * local[:, m]
+            out[sn >= 1.0] = np.repeat(pts[:, -1], t.size, axis=0)[sn >= 1.0]
+            return out.reshape(pts.shape[0], t.size, 2)
         # Each path is a polynomial in the offset u into each knot span: coefficients
         # A[p, j, m] = sum_l C[j, m, l] P[p, j + l] (P, J, k, 2), then Horner's rule per sample.
         order, spans = self.order, self._poly.shape[0]
@@ -814,6 +937,12 @@ class BSplinePath(PathFamily):
         d = np.einsum("ptn,pna->pta", dB, pts)  # (P, T, 2) [length / unit s]
         moving = (s >= 0.0) & (s < 1.0)
         return np.where(moving[..., None], d / D[:, None, None], 0.0)
+
+    def position_error(self, x):
+        """:meth:`PathFamily.position_error`: ``POSITION_RTOL * max(1, max_i |P_i|)``, the
+        curve being in the control points' convex hull (the power basis up to
+        ``POWER_BASIS_MAX_ORDER``, de Boor's recursion above it; module constants)."""
+        return POSITION_RTOL * np.maximum(1.0, np.abs(self.control_polygon(x)).max(axis=(1, 2)))
 
     def derivative_control_points(self, x):
         """Control points of the velocity ``(P, n - 1, 2)`` [length/s] (class Notes)."""
