@@ -255,6 +255,16 @@ def test_run_seeds_on_dask_is_serial_run_seeds(dask_client):
         assert a.x.tolist() == b.x.tolist() and a.fun == b.fun and a.nfev == b.nfev
 
 
+def test_cli_sweep_on_a_dask_scheduler(dask_client, tmp_path, capsys):
+    # the address a real scheduler answers on passes the probe (issue 21, item 9)
+    out = tmp_path / "dask.csv"
+    address = dask_client.scheduler.address
+    assert cli.main(["sweep", "--out", str(out), "--seeds", "0-1", "--population-size", "10",
+                     "--max-generations", "5", "--scheduler", address]) == 0
+    assert len(read_rows(out)) == 2
+    assert "2 rows written, 0 already there: 2 plans" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("flags", [[], ["--free-arrival", "--order", "3",
                                         "--control-points", "5"]])
 def test_cli_plan_and_sweep_build_the_same_bspline_family(tmp_path, capsys, flags):

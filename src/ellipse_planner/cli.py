@@ -42,6 +42,7 @@ from .paths import PATH_FAMILIES
 from .robustness import MAX_RUNS, PERTURBATIONS
 from .safe_sets import SAFE_SETS
 from .scenario import MAX_MAGNITUDE
+from .sweep import MAX_TASKS
 
 __all__ = ["main"]
 
@@ -178,9 +179,14 @@ def _seed_list(text):
             first, last = _seed(lo), _seed(hi)
             if last < first:
                 raise argparse.ArgumentTypeError(f"empty range {_clip(part)!r}")
+            if len(seeds) + (last - first + 1) > MAX_TASKS:  # counted before it is built
+                raise argparse.ArgumentTypeError(
+                    f"at most {MAX_TASKS} seeds in one sweep (got {_clip(part)!r})")
             seeds.extend(range(first, last + 1))
         else:
             seeds.append(_seed(part))
+        if len(seeds) > MAX_TASKS:
+            raise argparse.ArgumentTypeError(f"at most {MAX_TASKS} seeds in one sweep")
     return list(dict.fromkeys(seeds))
 
 
@@ -323,12 +329,21 @@ def _add_sweep_parser(sub):
     sw.add_argument("--minimizer", choices=tuple(MINIMIZERS), default="ga",
                     help="optimiser (default ga)")
     sw.add_argument("--out", required=True, metavar="FILE.csv",
-                    help="the CSV file: created, or resumed if it exists")
+                    help="the CSV file: created, or resumed if it exists (its rows are "
+                         "checked first; a bad one stops the sweep with the file unchanged)")
+    sw.add_argument("--redo-bad", action="store_true",
+                    help="drop the bad rows of --out (cut short, merged, unreadable or "
+                         "duplicated) and run their plans again")
     sw.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                     help="local processes (default: one per core; 1 runs in this process)")
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run on the Dask cluster whose scheduler is at ADDRESS (e.g. "
                          "tcp://127.0.0.1:8786) instead; needs the 'cluster' extra")
+
+
+def _count(n, noun):
+    """``1 row``, ``2 rows``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _duration(seconds):
@@ -366,7 +381,8 @@ def _sweep(args):
 
     try:
         with sweep_executor(workers=args.workers, scheduler=args.scheduler) as executor:
-            result = run_sweep(tasks, args.out, executor=executor, progress=progress)
+            result = run_sweep(tasks, args.out, executor=executor, progress=progress,
+                               redo_bad=args.redo_bad)
     except OSError as exc:  # --out cannot be read or written
         raise ValueError(f"--out {args.out!r}: {exc.strerror or exc}") from None
     for task, exc in result.failed[:5]:
@@ -376,8 +392,8 @@ def _sweep(args):
               f"them (the {result.skipped + result.written} rows in {args.out} are kept)",
               file=sys.stderr)
         return 1
-    print(f"sweep: {result.written} rows written, {result.skipped} already there: "
-          f"{result.total} plans in {args.out}", file=sys.stderr)
+    print(f"sweep: {_count(result.written, 'row')} written, {result.skipped} already there: "
+          f"{_count(result.total, 'plan')} in {args.out}", file=sys.stderr)
     return 0
 
 

@@ -12,11 +12,21 @@ serially in this process) and appends one row to the CSV file ``out`` as each re
 flushed at once, so an interrupted sweep loses only the plans that were running.
 
 Resuming: rows already in ``out`` are skipped; the key of a row is its inputs (the task's
-columns, written as the file writes them).  Running the same sweep again therefore runs only
-what is missing, and every task has exactly one row in the end.  A file whose last line was
-cut short (the process was killed while writing) loses that line, which is then run again.
-A plan that raises (a worker lost for good, a bad option) writes no row: it is reported in
-:attr:`SweepResult.failed`, and the next run tries it again.
+columns, written as the file writes them; ``-0.0`` is ``0.0``).  Running the same sweep again
+therefore runs only what is missing, and every task has exactly one row in the end.  A file
+whose last line was cut short (the process was killed while writing) loses that line, which
+is then run again.  A plan that raises (a worker lost for good, a bad option) writes no row:
+it is reported in :attr:`SweepResult.failed`, and the next run tries it again.
+
+The file is checked before anything is written to it (:func:`check_rows`): its first line
+must be this sweep's header, and every row must have one cell per column, each readable as
+its column's type (a float, an int, ``True``/``False``, a JSON list for ``x``), with no two
+rows for one plan.  A bad row is a ``ValueError`` naming its line, and the file is left as it
+was, unless ``redo_bad`` is given: then the bad rows are dropped (the file is rewritten with
+its good rows) and their plans run again.  One sweep writes to a file at a time: the file is
+locked (``fcntl.flock``) while a sweep has it open, and a second one is refused at once.
+A local pool's workers exit when the sweep's process dies, even by SIGKILL
+(:func:`sweep_executor`).
 
 The columns: the inputs (:data:`INPUT_COLUMNS`, then the names of the planner options in
 this sweep, sorted), then the results (:data:`RESULT_COLUMNS`: the scalar fields of
@@ -37,10 +47,13 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import itertools
 import json
 import math
 import os
+import stat
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
@@ -55,6 +68,7 @@ from .planner import plan
 
 __all__ = [
     "INPUT_COLUMNS",
+    "MAX_TASKS",
     "RESULT_COLUMNS",
     "SweepProgress",
     "SweepResult",
@@ -64,9 +78,21 @@ __all__ = [
     "read_rows",
     "run_seeds",
     "run_sweep",
+    "check_rows",
     "run_task",
     "sweep_executor",
 ]
+
+try:  # POSIX: one writer per file
+    import fcntl
+except ImportError:  # pragma: no cover - Windows has no flock; the lock is then not taken
+    fcntl = None
+
+#: The most plans one sweep may hold: each is a row, a key and a task in memory (about a
+#: kilobyte), and 10^5 plans are days of work at a second each.
+MAX_TASKS = 100_000
+#: [s] How long ``--scheduler`` may take to connect and answer before the sweep gives up.
+CONNECT_TIMEOUT = 10.0
 
 #: The inputs of every row, in this order; the planner options' names follow.
 INPUT_COLUMNS = ("scenario", "h", "k", "theta_bound_deg", "safe_set", "mode", "path",
@@ -105,11 +131,12 @@ class Task:
     path_options: tuple = field(default=())
 
     def inputs(self):
-        """The input columns of this task's row (options by name)."""
+        """The input columns of this task's row (options by name); ``-0.0`` as ``0.0`` (the
+        same plan, so the same row)."""
         out = {name: getattr(self, name) for name in INPUT_COLUMNS}
         out.update(self.path_options)
         out.update(self.options)
-        return out
+        return {name: v + 0.0 if isinstance(v, float) else v for name, v in out.items()}
 
     def theta_bound(self):
         """``theta_bound_deg`` in [rad], or ``None``."""
@@ -184,8 +211,17 @@ def make_tasks(scenarios=("paper",), seeds=(0,), *, h=(None,), k=(None,),
     options = dict(options or {})
     path_opts = tuple(sorted(dict(path_options or {}).items()))
     names = sorted(options)
+    scenarios, h, k, theta_bound_deg, safe_sets = (
+        list(v) for v in (scenarios, h, k, theta_bound_deg, safe_sets))
+    options = {n: tuple(options[n]) for n in names}
+    seeds = seeds if isinstance(seeds, range) else list(seeds)  # counted before it is built
+    total = math.prod(len(v) for v in [scenarios, h, k, theta_bound_deg, safe_sets, seeds,
+                                       *options.values()])
+    if total > MAX_TASKS:
+        raise ValueError(f"the sweep has {total} plans; at most {MAX_TASKS} (sweep.MAX_TASKS) "
+                         f"in one sweep: split it into several")
     settings = [tuple(zip(names, values, strict=True))
-                for values in itertools.product(*(tuple(options[n]) for n in names))]
+                for values in itertools.product(*(options[n] for n in names))]
     seeds = [int(s) for s in seeds]
     return [Task(scenario=str(sc), seed=seed, h=hh, k=kk, theta_bound_deg=tb, safe_set=ss,
                  mode=mode, path=path, minimizer=minimizer, options=opts,
@@ -274,15 +310,102 @@ def _columns(tasks):
 
 
 def _key(inputs, key_columns):
-    return tuple(_cell(inputs.get(c)) for c in key_columns)
+    cells = (_cell(inputs.get(c)) for c in key_columns)
+    return tuple("0.0" if c == "-0.0" else c for c in cells)
 
 
-def _repair_tail(out):
-    """Drop a last line that was cut short (no newline at its end)."""
-    with open(out, "rb+") as fh:
-        data = fh.read()
-        if data and not data.endswith(b"\n"):
-            fh.truncate(data.rfind(b"\n") + 1)
+def _float(text):
+    float(text)
+
+
+def _int(text):
+    int(text)
+
+
+def _bool(text):
+    if text not in ("True", "False"):
+        raise ValueError
+
+
+def _optional(kind):
+    def check(text):
+        if text != "":
+            kind(text)
+    return check
+
+
+def _nonempty(text):
+    if not text:
+        raise ValueError
+
+
+def _numbers(text):
+    value = json.loads(text)
+    if not isinstance(value, list) or not all(
+            v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in value):
+        raise ValueError
+
+
+#: What each column's cells must read as (a column not listed, an option's, may be anything).
+_COLUMN_TYPES = {
+    "scenario": _nonempty, "h": _optional(_float), "k": _optional(_float),
+    "theta_bound_deg": _optional(_float), "safe_set": _nonempty, "mode": _nonempty,
+    "path": _nonempty, "minimizer": _nonempty, "seed": _int,
+    "fun": _float, "path_length": _float, "t_goal": _float, "speed_bound": _float,
+    "objective": _nonempty, "v_max": _optional(_float), "collisions": _int,
+    "max_obstacle_function": _float, "certified": _bool, "sample_collision_free": _bool,
+    "nit": _int, "nfev": _int, "fallback": _bool, "margin": _float, "attempts": _int,
+    "seconds": _float, "success": _bool, "x": _numbers,
+}
+
+
+def check_rows(rows, header, key_columns):
+    """Which rows of a sweep's file are bad, and why.
+
+    Parameters
+    ----------
+    rows : iterable of (int, list of str)
+        ``(line number, cells)`` of every row after the header.
+    header : list of str
+    key_columns : list of str
+        The input columns, whose cells are a row's key.
+
+    Returns
+    -------
+    (list of dict, list of (int, str))
+        The good rows (as ``column -> cell``) and ``(line, reason)`` of each bad one: a
+        wrong number of cells (a row cut short, or two merged), a cell that does not read
+        as its column's type, or a second row for a plan already in the file.
+    """
+    good, bad, seen = [], [], {}
+    for line, cells in rows:
+        if len(cells) != len(header):
+            bad.append((line, f"{len(cells)} cells, not {len(header)} (a row cut short or "
+                              f"two rows merged)"))
+            continue
+        row = dict(zip(header, cells, strict=True))
+        wrong = None
+        for column, check in _COLUMN_TYPES.items():
+            if column in row:
+                try:
+                    check(row[column])
+                except (ValueError, TypeError):
+                    wrong = column
+                    break
+        if wrong is not None:
+            bad.append((line, f"column {wrong!r} holds {_short(row[wrong])!r}"))
+            continue
+        key = _key(row, key_columns)
+        if key in seen:
+            bad.append((line, f"the same plan as line {seen[key]}"))
+            continue
+        seen[key] = line
+        good.append(row)
+    return good, bad
+
+
+def _short(text, limit=40):
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def read_rows(out):
@@ -294,32 +417,98 @@ def read_rows(out):
         return list(csv.DictReader(fh))
 
 
-def _open_out(out, header):
-    """Open ``out`` for appending, with ``header`` written or checked; the keys in it."""
+def _header_line(header):
+    buf = io.StringIO()
+    csv.writer(buf).writerow(header)
+    return buf.getvalue().encode("utf-8")
+
+
+def _open_out(out, header, key_columns, redo_bad=False):
+    """Open ``out`` for appending, locked, with ``header`` written or checked; its good rows.
+
+    Nothing is written before every check has passed: a file this refuses is left as it was.
+    """
     out = Path(out)
-    if out.exists():
-        _repair_tail(out)
-    if out.exists() and out.stat().st_size > 0:
-        with open(out, newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
-            existing = next(reader)
-            if existing != header:
-                extra = [c for c in existing if c not in header]
-                missing = [c for c in header if c not in existing]
-                raise ValueError(f"{out}: holds another sweep's columns (only in the file: "
-                                 f"{', '.join(extra) or '-'}; only in this sweep: "
-                                 f"{', '.join(missing) or '-'}; or another order): write "
-                                 f"to another file")
-            rows = [dict(zip(header, r, strict=False)) for r in reader if r]
-        fh = open(out, "a", newline="", encoding="utf-8")
-        return fh, rows
-    fh = open(out, "w", newline="", encoding="utf-8")
-    csv.writer(fh).writerow(header)
-    fh.flush()
-    return fh, []
+    with contextlib.suppress(FileNotFoundError):
+        mode = out.stat().st_mode
+        if not stat.S_ISREG(mode):
+            what = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+            raise ValueError(f"{out}: is {what}; --out must be a CSV file")
+    fd = os.open(out, os.O_RDWR | os.O_CREAT, 0o666)
+    fh = os.fdopen(fd, "r+b")
+    try:
+        if fcntl is not None:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise ValueError(f"{out}: another sweep is writing to it (the file is "
+                                 f"locked); wait for it to finish, or write to another "
+                                 f"file") from None
+        rows = _read_checked(out, fh, header, key_columns, redo_bad)
+    except BaseException:
+        fh.close()
+        raise
+    return io.TextIOWrapper(fh, encoding="utf-8", newline=""), rows
 
 
-def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None):
+def _read_checked(out, fh, header, key_columns, redo_bad):
+    """The checks of :func:`_open_out` on the open, locked file; leaves it at its end."""
+    data = fh.read()
+    head = _header_line(header)
+    if not data or (b"\n" not in data and head.startswith(data)):
+        # new, or only a header cut short by a kill: the header, written whole
+        fh.seek(0)
+        fh.truncate()
+        fh.write(head)
+        fh.flush()
+        return []
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{out}: is not a sweep's CSV file (not UTF-8 text); write to "
+                         f"another file") from None
+    cut = not text.endswith("\n")  # the last line was cut short by a kill: dropped below
+    whole = text[: text.rfind("\n") + 1]
+    reader = csv.reader(io.StringIO(whole, newline=""))
+    try:
+        existing = next(reader, None)
+        numbered = [(reader.line_num, r) for r in reader if r]
+    except csv.Error as exc:
+        raise ValueError(f"{out}:{reader.line_num}: not CSV ({exc}); write to another "
+                         f"file") from None
+    if existing != header:
+        existing = existing or []
+        extra = [c for c in existing if c not in header]
+        missing = [c for c in header if c not in existing]
+        raise ValueError(f"{out}: holds another sweep's columns, or is not a sweep's file "
+                         f"(only in the file: {_short(', '.join(extra)) or '-'}; only in "
+                         f"this sweep: {_short(', '.join(missing)) or '-'}; or another "
+                         f"order): write to another file")
+    rows, bad = check_rows(numbered, header, key_columns)
+    if bad and not redo_bad:
+        line, why = bad[0]
+        more = f" (and {len(bad) - 1} more bad rows)" if len(bad) > 1 else ""
+        raise ValueError(f"{out}:{line}: bad row: {why}{more}; the file is unchanged: run "
+                         f"again with --redo-bad to drop the bad rows and run their plans "
+                         f"again")
+    if bad:  # told to: rewrite the file with its good rows only, under the lock
+        buf = io.StringIO(newline="")
+        writer = csv.writer(buf)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([row[c] for c in header])
+        fh.seek(0)
+        fh.truncate()
+        fh.write(buf.getvalue().encode("utf-8"))
+        fh.flush()
+        os.fsync(fh.fileno())
+    elif cut:
+        fh.truncate(len(whole.encode("utf-8")))
+    fh.seek(0, os.SEEK_END)
+    return rows
+
+
+def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None, redo_bad=False):
     """Run the tasks not yet in ``out`` and append one CSV row per plan as it finishes.
 
     Parameters
@@ -337,6 +526,9 @@ def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None):
     timeout : float, optional
         [s] Give up waiting after this long: the rows written are kept, the unfinished plans
         are cancelled where the executor can, and ``TimeoutError`` is raised.
+    redo_bad : bool
+        Drop the file's bad rows (:func:`check_rows`) and run their plans again, instead of
+        refusing the file.
 
     Returns
     -------
@@ -345,8 +537,10 @@ def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None):
     Raises
     ------
     ValueError
-        If ``out`` holds another sweep's columns, or a task's scenario cannot be built (a
-        missing file, a bad gallery spec, a bad uncertainty), before any plan runs.
+        If ``out`` holds another sweep's columns or a bad row (without ``redo_bad``), is
+        locked by another sweep or is not a regular file, or a task's scenario cannot be
+        built (a missing file, a bad gallery spec, a bad uncertainty), before any plan runs
+        and with the file unchanged.
     """
     t0 = time.perf_counter()
     tasks = list(tasks)
@@ -361,7 +555,7 @@ def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None):
         spec = (task.scenario, task.h, task.k, task.theta_bound_deg)
         if spec not in scenarios:
             scenarios[spec] = _scenario_of(task)
-    fh, rows = _open_out(out, header)
+    fh, rows = _open_out(out, header, key_columns, redo_bad)
     with fh:
         have = {_key(r, key_columns) for r in rows}
         todo = [(key, t) for key, t in unique.items() if key not in have]
@@ -426,27 +620,113 @@ def _run_on(executor, todo, scenarios, record, failed, report, timeout, t0):
             future.cancel()
 
 
+def _die_with_parent(parent):
+    """A pool worker's initializer: a daemon thread that ends the worker within a second of
+    its parent's death (the worker is then re-parented, so ``getppid`` changes), which a
+    SIGKILL of the sweep gives no chance to clean up."""
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
+def _check_scheduler_address(scheduler):
+    """The ``--scheduler`` address as ``tcp://host:port``; a ValueError in one line if it is
+    not one this command can use."""
+    text = str(scheduler).strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme == "tls":
+        raise ValueError(f"--scheduler {_short(text)}: tls:// needs certificates, which the "
+                         f"command line does not take; use a tcp:// address, or "
+                         f"run_sweep with a distributed.Client made with security=... in "
+                         f"Python")
+    if scheme != "tcp":
+        raise ValueError(f"--scheduler {_short(text)}: expected tcp://HOST:PORT (the "
+                         f"{scheme}:// scheme cannot be used from the command line)")
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"--scheduler {_short(text)}: expected tcp://HOST:PORT")
+    return f"tcp://{rest}"
+
+
+def _probe_scheduler(address, timeout):
+    """Ask the server at ``address`` who it is, within ``timeout`` [s]: a ValueError in one
+    line unless a Dask scheduler answers (a server that sends other bytes, or none)."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity():
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity"})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    # in a thread of its own: a notebook's kernel already runs an event loop in this one
+    outcome = {}
+
+    def run():
+        try:
+            outcome["reply"] = asyncio.run(asyncio.wait_for(identity(), timeout))
+        except BaseException as exc:  # handed to the caller below
+            outcome["error"] = exc
+
+    worker = threading.Thread(target=run, name="probe-scheduler", daemon=True)
+    worker.start()
+    worker.join(timeout + 5.0)
+    exc = outcome.get("error")
+    if worker.is_alive() or isinstance(exc, TimeoutError | asyncio.TimeoutError):
+        raise ValueError(f"--scheduler {address}: no answer within {timeout:g} s (is a Dask "
+                         f"scheduler listening there?)") from None
+    if exc is not None:  # refused, reset, or bytes that are not Dask's protocol
+        raise ValueError(f"--scheduler {address}: cannot connect to a Dask scheduler "
+                         f"({type(exc).__name__}: {_short(str(exc), 80)})") from None
+    reply = outcome["reply"]
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise ValueError(f"--scheduler {address}: the server there is not a Dask scheduler")
+
+
+@contextlib.contextmanager
+def _dask_executor(scheduler, timeout=None):
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    try:
+        from distributed import Client
+    except ImportError as exc:
+        raise ValueError("--scheduler needs dask's distributed package: install the "
+                         "'cluster' extra (pip install 'ellipse-planner[cluster]')") from exc
+    address = _check_scheduler_address(scheduler)
+    _probe_scheduler(address, timeout)
+    try:
+        client = Client(address, timeout=timeout)
+    except Exception as exc:
+        raise ValueError(f"--scheduler {address}: cannot connect ({type(exc).__name__}: "
+                         f"{_short(str(exc), 80)})") from None
+    with client:
+        yield client.get_executor()
+
+
 @contextlib.contextmanager
 def sweep_executor(workers=None, scheduler=None):
     """The executor the command line's ``sweep`` runs on, closed on exit.
 
     ``scheduler`` (an address such as ``tcp://127.0.0.1:8786``): a Dask cluster, through
-    ``distributed.Client(scheduler).get_executor()`` (needs the ``cluster`` extra).  Else a
-    local ``ProcessPoolExecutor`` of ``workers`` processes (default: the cores this process
-    may use); ``workers=1`` gives ``None``, which :func:`run_sweep` runs in this process.
+    ``distributed.Client(scheduler).get_executor()`` (needs the ``cluster`` extra), after the
+    server there has answered as a Dask scheduler within :data:`CONNECT_TIMEOUT` (a
+    ValueError in one line otherwise; ``tls://`` and in-process addresses are refused).
+    Else a local ``ProcessPoolExecutor`` of ``workers`` processes (default: the cores this
+    process may use), whose workers exit when this process dies; ``workers=1`` gives
+    ``None``, which :func:`run_sweep` runs in this process.
     """
     if scheduler is not None:
-        try:
-            from distributed import Client
-        except ImportError as exc:
-            raise ValueError("--scheduler needs dask's distributed package: install the "
-                             "'cluster' extra (pip install 'ellipse-planner[cluster]')") from exc
-        try:
-            client = Client(scheduler)
-        except OSError as exc:
-            raise ValueError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
-        with client:
-            yield client.get_executor()
+        with _dask_executor(scheduler) as executor:
+            yield executor
         return
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
@@ -454,7 +734,8 @@ def sweep_executor(workers=None, scheduler=None):
     if workers == 1:
         yield None
         return
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_die_with_parent,
+                               initargs=(os.getpid(),))
     try:
         yield pool
     finally:
