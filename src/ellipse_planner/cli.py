@@ -572,6 +572,43 @@ def _robustness(args):
     return 0 if res.collided_runs == 0 and robust.success else 1
 
 
+#: [bytes] The largest README ``figures --readme`` reads (this project's is about 60 kB).
+MAX_README_BYTES = 4 * 2**20
+
+
+def _read_readme(path):
+    """The text of ``--readme``, checked before any figure is made: a regular file of at most
+    :data:`MAX_README_BYTES`, UTF-8, with the reproduction markers (a ValueError otherwise,
+    naming the option)."""
+    import os
+    import stat
+
+    from .studies.reproduction import splice_readme
+
+    shown = _clip(str(path), 120)
+    try:
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode):
+            what = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+            raise ValueError(f"--readme {shown!r}: is {what}")
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_README_BYTES + 1)
+    except OSError as exc:
+        raise ValueError(f"--readme {shown!r}: {exc.strerror or exc}") from None
+    if len(raw) > MAX_README_BYTES:
+        raise ValueError(f"--readme {shown!r}: larger than {MAX_README_BYTES} bytes; not a "
+                         f"README")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"--readme {shown!r}: not UTF-8 text") from None
+    try:
+        splice_readme(text, "")
+    except ValueError as exc:
+        raise ValueError(f"--readme {shown!r}: {exc}") from None
+    return text
+
+
 def _splice_readme(path, table):
     """Put ``table`` between the README's reproduction markers (a ValueError if absent)."""
     from pathlib import Path
@@ -579,10 +616,7 @@ def _splice_readme(path, table):
     from .studies.reproduction import splice_readme
 
     readme = Path(path)
-    try:
-        text = readme.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ValueError(f"--readme {path!r}: {exc.strerror}") from None
+    text = _read_readme(path)
     readme.write_text(splice_readme(text, table), encoding="utf-8")
     print(f"updated the reproduction table in {path}", file=sys.stderr)
 
@@ -606,6 +640,8 @@ def main(argv=None):
             from .viz.figures import write_figures
             from .viz.tables import format_markdown
 
+            if args.readme is not None:
+                _read_readme(args.readme)  # before the figures' minute of work
             try:
                 rows = write_figures(args.out, safe_set=args.safe_set,
                                      log=lambda msg: print(msg, file=sys.stderr, flush=True))

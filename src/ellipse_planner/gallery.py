@@ -58,6 +58,7 @@ import numpy as np
 from .checks import bound_number, check_count, register
 from .geometry import uncertain_box
 from .scenario import (
+    MAX_OBSTACLES,
     Obstacle,
     Scenario,
     Sinusoid,
@@ -313,8 +314,9 @@ def gallery_scenario(name, *, n_obstacles=None, rng=0, h=None, k=None, theta_bou
     entry = GALLERY[name]
     n = entry.default_n if n_obstacles is None else check_count("n_obstacles", n_obstacles,
                                                                 entry.min_n)
-    if entry.max_n is not None and n > entry.max_n:
-        raise ValueError(f"n_obstacles must be at most {entry.max_n} for {name!r} (got {n})")
+    most = MAX_OBSTACLES if entry.max_n is None else min(entry.max_n, MAX_OBSTACLES)
+    if n > most:
+        raise ValueError(f"n_obstacles must be at most {most} for {name!r} (got {n})")
     gen = _seed_generator(rng)
     if uncertainty is not None:
         if not isinstance(uncertainty, Uncertainty):
@@ -333,6 +335,10 @@ def gallery_scenario(name, *, n_obstacles=None, rng=0, h=None, k=None, theta_bou
     return Scenario(obstacles=obstacles, meta={
         "source": f"gallery:{name}", "name": name, "description": entry.summary,
         "n_obstacles": len(obstacles), "seed": seed})
+
+
+def _clip(text, limit=80):
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def scenario_from_spec(spec, *, h=None, k=None, theta_bound=None):
@@ -355,8 +361,8 @@ def scenario_from_spec(spec, *, h=None, k=None, theta_bound=None):
     if isinstance(spec, str) and spec.startswith("gallery:"):
         parts = spec.split(":")[1:]
         if not 1 <= len(parts) <= 3 or parts[0] not in GALLERY:
-            raise ValueError(f"scenario {spec!r}: expected gallery:NAME[:N[:SEED]] with NAME "
-                             f"one of {', '.join(GALLERY)}")
+            raise ValueError(f"scenario {_clip(spec)!r}: expected gallery:NAME[:N[:SEED]] "
+                             f"with NAME one of {', '.join(GALLERY)}")
         numbers_ = []
         for what, text in zip(("N", "SEED"), parts[1:], strict=False):
             if text == "":
@@ -365,8 +371,8 @@ def scenario_from_spec(spec, *, h=None, k=None, theta_bound=None):
             try:
                 numbers_.append(int(text))
             except ValueError:
-                raise ValueError(f"scenario {spec!r}: {what} must be an integer "
-                                 f"(got {text!r})") from None
+                raise ValueError(f"scenario {_clip(spec)!r}: {what} must be an integer "
+                                 f"(got {_clip(text)!r})") from None
         n, seed = (numbers_ + [None, None])[:2]
         return gallery_scenario(parts[0], n_obstacles=n, rng=0 if seed is None else seed,
                                 h=h, k=k, theta_bound=theta_bound)

@@ -131,12 +131,14 @@ import json
 import math
 import numbers
 import os
+import stat
 import tomllib
 
 import numpy as np
 
 from .checks import MAX_MAGNITUDE
 from .scenario_model import (  # the domain model, gathered here with its files
+    MAX_OBSTACLES,
     Obstacle,
     Scenario,
     Sinusoid,
@@ -150,6 +152,7 @@ from .uncertainty import UNCERTAINTY_MODELS, Bounded
 
 __all__ = [
     "MAX_MAGNITUDE",
+    "MAX_OBSTACLES",
     "MAX_SCENARIO_BYTES",
     "Obstacle",
     "Scenario",
@@ -243,34 +246,80 @@ def load_scenario(path):
     is refused in bounded memory and time.  A UTF-8 byte-order mark at the start is ignored.
     """
     source = os.fsdecode(path)
+    shown = _clip_source(source)
     try:
-        with open(path, "rb") as fh:
-            # One byte past the limit tells a file that is too large (or an endless stream
-            # such as /dev/zero) from one at the limit, without reading the rest of it.
-            raw = fh.read(MAX_SCENARIO_BYTES + 1)
+        mode = os.stat(path).st_mode
+        if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode):
+            raw = _read_pipe(path, MAX_SCENARIO_BYTES + 1, shown, source)
+        else:
+            with open(path, "rb") as fh:
+                # One byte past the limit tells a file that is too large (or an endless
+                # stream such as /dev/zero) from one at the limit, without reading the rest.
+                raw = fh.read(MAX_SCENARIO_BYTES + 1)
     except FileNotFoundError as err:
-        raise ScenarioError(f"{source}: no such file", source=source) from err
+        raise ScenarioError(f"{shown}: no such file", source=source) from err
     except OSError as err:
-        raise ScenarioError(f"{source}: cannot read file ({err.strerror or err})",
+        raise ScenarioError(f"{shown}: cannot read file ({err.strerror or err})",
                             source=source) from err
     if len(raw) > MAX_SCENARIO_BYTES:
-        raise ScenarioError(f"{source}: too large for a scenario file "
+        raise ScenarioError(f"{shown}: too large for a scenario file "
                             f"(over {MAX_SCENARIO_BYTES} bytes)", source=source)
     try:
         # Some editors start UTF-8 files with a byte-order mark, which TOML does not allow;
         # it is dropped after decoding, so byte offsets in decoding errors still count it.
         data = tomllib.loads(raw.decode("utf-8").removeprefix("\ufeff"))
     except UnicodeDecodeError as err:
-        raise ScenarioError(f"{source}: not UTF-8 text ({err.reason} at byte {err.start})",
+        raise ScenarioError(f"{shown}: not UTF-8 text ({err.reason} at byte {err.start})",
                             source=source) from err
     except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{source}: invalid TOML: {err}", source=source) from err
+        raise ScenarioError(f"{shown}: invalid TOML: {err}", source=source) from err
     except RecursionError as err:
         # tomllib parses nested arrays and inline tables recursively, with no depth limit
         # of its own, so a few hundred levels exhaust Python's stack.
-        raise ScenarioError(f"{source}: invalid TOML: arrays or inline tables nested too "
+        raise ScenarioError(f"{shown}: invalid TOML: arrays or inline tables nested too "
                             f"deeply", source=source) from err
     return scenario_from_dict(data, source=source)
+
+
+#: [s] How long a named pipe given as a scenario file may take to deliver its data.
+PIPE_TIMEOUT = 10.0
+#: Characters of a file's name shown in a message: a longer one is cut in the middle.
+SHOWN_SOURCE = 120
+
+
+def _clip_source(source):
+    """``source`` for a one-line message: cut in the middle past :data:`SHOWN_SOURCE`."""
+    if len(source) <= SHOWN_SOURCE:
+        return source
+    half = (SHOWN_SOURCE - 5) // 2
+    return f"{source[:half]}[...]{source[-half:]}"
+
+
+def _read_pipe(path, limit, shown, source):
+    """Up to ``limit`` bytes of a named pipe (or socket), without blocking on one that has
+    no writer (it reads as empty) and giving up when no data comes for
+    :data:`PIPE_TIMEOUT`."""
+    import select
+
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    chunks, size = [], 0
+    try:
+        while size < limit:
+            ready, _, _ = select.select([fd], [], [], PIPE_TIMEOUT)
+            if not ready:
+                raise ScenarioError(f"{shown}: a pipe that sent no data for "
+                                    f"{PIPE_TIMEOUT:g} s", source=source)
+            try:
+                chunk = os.read(fd, min(1 << 16, limit - size))
+            except BlockingIOError:
+                continue
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
 
 
 def scenario_from_dict(data, source="<dict>"):
@@ -321,7 +370,8 @@ class _Reader:
         self.source = str(source)
 
     def fail(self, key, problem):
-        where = f"{self.source}: {key}" if key else self.source
+        shown = _clip_source(self.source)
+        where = f"{shown}: {key}" if key else shown
         raise ScenarioError(f"{where}: {problem}", source=self.source, key=key or None)
 
     # -- generic checks
@@ -394,6 +444,9 @@ class _Reader:
         if not isinstance(entries, list | tuple):
             self.fail("obstacle", f"must be an array of tables, [[obstacle]] "
                                   f"(got {_show(entries)})")
+        if len(entries) > MAX_OBSTACLES:  # counted before any is built
+            self.fail("obstacle", f"at most {MAX_OBSTACLES} obstacles (got {len(entries)}; "
+                                  f"scenario.MAX_OBSTACLES)")
         obstacles, first_use = [], {}
         for i, entry in enumerate(entries):
             obstacle = self.obstacle(f"obstacle[{i}]", entry, defaults)

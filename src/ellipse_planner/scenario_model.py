@@ -21,6 +21,7 @@ from .uncertainty import Bounded, Uncertainty
 
 __all__ = [
     "MAX_MAGNITUDE",
+    "MAX_OBSTACLES",
     "Obstacle",
     "Scenario",
     "Sinusoid",
@@ -29,6 +30,35 @@ __all__ = [
     "paper_scenario",
     "with_uncertainty",
 ]
+
+
+#: The most obstacles a scenario may hold: a plan over 1000 takes about 0.45 GB and
+#: 40-50 s on this project's 2-core machine, and the objective's tables grow with the count.
+MAX_OBSTACLES = 1000
+
+
+def _number(name, value, limit=MAX_MAGNITUDE):
+    """One finite float of magnitude at most ``limit`` (the file reader's messages, for the
+    programmatic constructors)."""
+    if isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name}: must be a number, not a boolean (got {_show(value)})")
+    try:
+        out = float(value)
+    except OverflowError:
+        out = np.inf
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: must be a number (got {_show(value)})") from None
+    if not np.isfinite(out):
+        raise ValueError(f"{name}: must be finite (got {_show(value)})")
+    if abs(out) > limit:
+        raise ValueError(f"{name}: must be at most {limit:g} in magnitude "
+                         f"(got {_show(value)})")
+    return out
+
+
+def _show(value):
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _float_vector(name, values):
@@ -59,6 +89,25 @@ class Sinusoid:
 
     c0: float
     terms: tuple[tuple[float, float, float], ...] = ()  # (A, omega [rad/s], phi [rad])
+
+    def __post_init__(self):
+        # finite numbers: a NaN centre made every clearance NaN and the certificate ground on
+        # to its work limit (issue 21).  (Files also cap them at MAX_MAGNITUDE; in Python a
+        # rate such as 1e12 rad/s stays possible, for the certificate's work-limit tests.)
+        object.__setattr__(self, "c0", _number("Sinusoid.c0", self.c0, np.inf))
+        try:
+            terms = [tuple(term) for term in self.terms]
+        except TypeError:
+            raise ValueError(f"Sinusoid.terms: must be a sequence of (A, omega, phi) "
+                             f"triples (got {_show(self.terms)})") from None
+        out = []
+        for i, term in enumerate(terms):
+            if len(term) != 3:
+                raise ValueError(f"Sinusoid.terms[{i}]: must be (A, omega, phi), three "
+                                 f"numbers (got {_show(term)})")
+            out.append(tuple(_number(f"Sinusoid.terms[{i}][{j}]", v, np.inf)
+                             for j, v in enumerate(term)))
+        object.__setattr__(self, "terms", tuple(out))
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
@@ -162,6 +211,12 @@ class Obstacle:
 
     def __init__(self, name, a, b, x, y, theta, h=None, k=None, theta_bound=None,
                  uncertainty=None):
+        if not isinstance(name, str) or not name.strip():
+            raise ValueError(f"Obstacle.name: must be a non-empty string (got {_show(name)})")
+        for attr, traj in (("x", x), ("y", y), ("theta", theta)):
+            if not (callable(traj) and hasattr(traj, "speed_bound")):
+                raise TypeError(f"{name}.{attr} must be a trajectory, a Sinusoid or a Table "
+                                f"(got {type(traj).__name__})")
         scalars = {f: v for f, v in (("h", h), ("k", k), ("theta_bound", theta_bound))
                    if v is not None}
         for attr, value in scalars.items():
@@ -246,6 +301,61 @@ class Scenario:
     goal: tuple[float, float] = (1.0, 1.0)
     horizon: float = 10.0  # t_expt [s]
     meta: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self):
+        """The file reader's checks (:mod:`ellipse_planner.scenario`), for a scenario built
+        in Python: ``Scenario: KEY: problem`` in one line."""
+        def fail(key, problem):
+            raise ValueError(f"Scenario: {key}: {problem}")
+
+        try:
+            obstacles = tuple(self.obstacles)
+        except TypeError:
+            fail("obstacles", f"must be a sequence of Obstacle (got {_show(self.obstacles)})")
+        if len(obstacles) > MAX_OBSTACLES:
+            fail("obstacles", f"at most {MAX_OBSTACLES} obstacles (got {len(obstacles)}; "
+                              f"scenario.MAX_OBSTACLES)")
+        names = {}
+        for i, o in enumerate(obstacles):
+            if not isinstance(o, Obstacle):
+                fail(f"obstacles[{i}]", f"must be an Obstacle (got {type(o).__name__})")
+            if o.name in names:
+                fail(f"obstacles[{i}].name", f"duplicate name {o.name!r} (first used by "
+                                             f"obstacles[{names[o.name]}])")
+            names[o.name] = i
+        try:
+            domain = tuple(self.domain)
+        except TypeError:
+            domain = ()
+        if len(domain) != 4:
+            fail("domain", f"must be (xmin, xmax, ymin, ymax) (got {_show(self.domain)})")
+        domain = tuple(_number(f"Scenario: domain.{n}", v)
+                       for n, v in zip(("xmin", "xmax", "ymin", "ymax"), domain, strict=True))
+        for axis, lo, hi in (("x", *domain[:2]), ("y", *domain[2:])):
+            if not lo < hi:
+                fail(f"domain.{axis}max", f"must be > domain.{axis}min (got {axis}min = "
+                                          f"{lo!r}, {axis}max = {hi!r})")
+        points = {}
+        for key in ("start", "goal"):
+            value = getattr(self, key)
+            try:
+                pair = tuple(value)
+            except TypeError:
+                pair = ()
+            if len(pair) != 2:
+                fail(key, f"must be (x, y), two numbers (got {_show(value)})")
+            x, y = (_number(f"Scenario: {key}[{i}]", v) for i, v in enumerate(pair))
+            if not (domain[0] <= x <= domain[1] and domain[2] <= y <= domain[3]):
+                fail(key, f"({x!r}, {y!r}) is outside the domain [{domain[0]!r}, "
+                          f"{domain[1]!r}] x [{domain[2]!r}, {domain[3]!r}]")
+            points[key] = (x, y)
+        horizon = _number("Scenario: horizon", self.horizon)
+        if horizon <= 0:
+            fail("horizon", f"must be > 0 (got {_show(self.horizon)})")
+        for attr, value in (("obstacles", obstacles), ("domain", domain),
+                            ("start", points["start"]), ("goal", points["goal"]),
+                            ("horizon", horizon)):
+            object.__setattr__(self, attr, value)
 
 
 _PAPER_THETA_BOUND = float(np.deg2rad(10.0))  # this workbook's default Theta [rad]
