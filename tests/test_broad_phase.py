@@ -169,7 +169,12 @@ def test_certify_results_unchanged(case):
                                                                         rng=1)
     x = _PLAN_X if which == "plan" else _X[which]
     cert = certify(sc, x, safe_set=safe_set, **options)
-    # the proof's six fields; the speed bound and limit it also reports are checked below
+    # the proof's six fields; the speed bound and limit it also reports are checked below.
+    # A proved clearance is the pinned one less the family's position error (issue 21: the
+    # proof leaves room for the evaluation's rounding), bit for bit.
+    if want[0]:
+        tol = paper_path(sc).position_error(np.asarray(x)[None])[0]
+        want = want[:4] + (want[4] - tol,) + want[5:]
     assert tuple(cert)[:6] == want
     assert cert.speed_bound == paper_path(sc).speed_bound(np.asarray(x)[None])[0]
     assert cert.v_max == options.get("v_max")

@@ -438,10 +438,11 @@ def test_lattice_memory_is_bounded_on_any_domain():
         space_time_seed(obj, v_max=1.5, h=0.025, dt=0.05)
     rows = space_time_seed(obj, v_max=1.5)  # the default spacing scales with the problem
     assert rows is not None and np.array_equal(rows[-1, 1:], big.goal)
-    # The direct route checks its tables too: a horizon of 10^7 s at steps of 0.008 s.
+    # The direct route checks its tables too: a horizon of 10^6 s (the largest a scenario
+    # may have, MAX_MAGNITUDE) at steps of 0.008 s.
     from ellipse_planner.refine import line_seed
 
-    long = dataclasses.replace(SC, horizon=1e7)
+    long = dataclasses.replace(SC, horizon=1e6)
     with pytest.raises(MemoryError, match="direct route.*MiB"):
         line_seed(Objective(long, bspline_path(long), dt=10.0, margin=0.003), v_max=1.35)
 
