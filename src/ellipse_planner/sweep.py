@@ -73,12 +73,12 @@ __all__ = [
     "SweepProgress",
     "SweepResult",
     "Task",
+    "check_rows",
     "make_tasks",
     "plan_fields",
     "read_rows",
     "run_seeds",
     "run_sweep",
-    "check_rows",
     "run_task",
     "sweep_executor",
 ]
