@@ -213,10 +213,23 @@ def test_a_knot_repeated_below_the_order_is_continuous_and_bounded():
 @pytest.mark.parametrize("mode", ["paper", "certified"])
 def test_every_mode_honours_the_speed_limit(mode):
     # Before: mode "paper" with v_max 0.15 reported success and certified at speed 0.202.
-    res = plan(gallery_scenario("crowd", n_obstacles=3), mode=mode, v_max=0.15, rng=0)
-    assert not (res.success and res.speed_bound > 0.15)
-    assert not res.certified
-    assert "speed" in res.message
+    # 0.15 cannot reach the goal by 7 s at all (sqrt(2) / 7 = 0.202): refused up front
+    # (issue 23, item 4); 0.21 can in principle, and a faster path is never a success.
+    sc = gallery_scenario("crowd", n_obstacles=3)
+    with pytest.raises(ValueError, match="needs at least 0.202 length/s"):
+        plan(sc, mode=mode, v_max=0.15, rng=0)
+    res = plan(sc, mode=mode, v_max=0.21, rng=0)
+    assert not (res.success and res.speed_bound > 0.21)
+    if not res.certified:
+        assert "speed" in res.message
+
+
+def test_a_start_velocity_over_the_limit_is_refused():
+    path = BSplinePath(4, 7, t_goal=7.0, free_arrival=True)
+    sc = gallery_scenario("crowd", n_obstacles=3)
+    with pytest.raises(ValueError, match="below the start velocity's speed 0.5"):
+        plan(sc, path=path, v_max=0.4, start_velocity=(0.3, 0.4), window=(1.0, 10.0),
+             start=(0.1, 0.1))
 
 
 @pytest.mark.parametrize("mode", ["paper", "certified"])
@@ -308,3 +321,13 @@ def test_no_certified_path_of_any_family_enters_a_set_by_scipy(case):
     if not c.certified:
         return
     assert_truly_clear(sc, path, x, (t_first, sc.horizon), safe_set, v_max=v_max, step=1e-4)
+
+
+def test_cli_names_the_speed_an_impossible_limit_needs(capsys):
+    # Before: exit 1 with "could not prove clearance near t = 0 s with None, min_step
+    # reached" (issue 23, item 4).
+    from ellipse_planner import cli
+
+    assert cli.main(["plan", "--v-max", "0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "v_max = 0.1" in err[0] and "needs at least 0.202" in err[0]

@@ -283,6 +283,27 @@ def _started(path, scenario, t0, t_end, start, start_velocity, terminal):
     return started
 
 
+def _check_reachable(path, v_max):
+    """A ValueError, before any search, when no path of the family can keep to ``v_max``:
+    the goal further than ``v_max`` times the time left to its latest arrival, or a start
+    velocity faster than ``v_max`` (the speed bound is at least ``|v0|``, the first velocity
+    control point)."""
+    if v_max is None:
+        return
+    if path.start_velocity is not None:
+        v0 = float(np.hypot(*path.start_velocity))
+        if v0 > v_max:
+            raise ValueError(f"v_max = {v_max:.4g} length/s is below the start velocity's "
+                             f"speed {v0:.4g}: no path from it keeps to the limit")
+    if path.terminal == "goal":
+        distance = float(np.hypot(*(np.asarray(path.goal) - path.start)))
+        need = distance / (path.t_goal - path.t0)
+        if v_max < need:
+            raise ValueError(f"v_max = {v_max:.4g} length/s is too slow: the goal is "
+                             f"{distance:.4g} away and must be reached by t = "
+                             f"{path.t_goal:g} s, which needs at least {need:.4g} length/s")
+
+
 class Problem:
     """A planning problem resolved once (issue 20): the scenario, the path family started
     at the window's start, the safe set, the cost, the speed limit and the window.
@@ -330,6 +351,7 @@ class Problem:
         base = Objective(self.scenario, path, dt=dt, safe_set=self.safe_set, cost=cost,
                          v_max=v_max, t_end=t_end)
         self.cost, self.v_max = base.cost, base.v_max
+        _check_reachable(path, self.v_max)
         self._objectives[0.0] = base
         self.bounds = path.bounds(self.scenario.domain)
         self.smooth = (path.supports_refinement and self.cost != "paper"
@@ -403,7 +425,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         any other.
     v_max : float, optional
         Speed limit [length/s]: penalised while optimising, and a path whose speed bound
-        (over the whole interval) exceeds it is never certified.
+        (over the whole interval) exceeds it is never certified.  A limit no path of the
+        family can keep (the goal further than ``v_max`` times the time to its latest
+        arrival, or a start velocity faster than it) is a ValueError before any search,
+        naming the speed needed.
     strategy : str, optional
         How to search (:data:`STRATEGIES`; default: ``"lattice+refine"`` where the family
         :attr:`~ellipse_planner.paths.PathFamily.supports_refinement` and the cost is not the
