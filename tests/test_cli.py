@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from ellipse_planner import Objective, paper_scenario
+from ellipse_planner import Objective, cli, paper_scenario
 from ellipse_planner.cli import main
 from ellipse_planner.studies.reproduction import README_MARKERS
 from ellipse_planner.viz.figures import write_figures
@@ -192,3 +192,38 @@ def test_bad_arguments_exit_2_from_the_process(args, fragment):
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and fragment in err[0]
     assert proc.stdout == ""
+
+
+def test_robustness_progress_is_a_line_per_ten_percent_with_one_estimate(capsys, monkeypatch):
+    # Issue 23, item 7: 2e6 runs printed 573 lines (one a second), and the time left
+    # restarted for the nominal path ("about 0 s left" halfway).
+    clock = iter(range(10**7))
+    monkeypatch.setattr(cli.time, "perf_counter", lambda: float(next(clock)) * 1e-3)
+    runs = 2_000_000
+    for report in cli._runs_progress(["robust path", "nominal path"], runs):
+        for done in range(500, runs + 1, 500):
+            report(done, runs)
+    lines = capsys.readouterr().err.splitlines()
+    assert 10 <= len(lines) <= 12, lines  # the first batch, each 10 %, the end
+    shares = [int(line.split("(")[1].split("%")[0]) for line in lines]
+    assert shares == sorted(shares) and shares[-1] == 100
+    assert lines[0].startswith("robust path: 500/2000000 runs")
+    first_nominal = next(line for line in lines if line.startswith("nominal"))
+    assert int(first_nominal.split("(")[1].split("%")[0]) > 50  # one estimate, not restarted
+    assert lines[-1].startswith("nominal path: 2000000/2000000 runs (100% of all)")
+
+
+def test_the_fitness_line_names_each_term_with_its_value(capsys):
+    # Issue 23, item 7: "fitness 2.684266 = path length 1.548423 + collisions 0 + norm".
+    import re
+
+    assert cli.main(["plan"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("fitness"))
+    m = re.match(r"fitness ([\d.]+) = path length ([\d.]+) \+ collisions (\d+) \+ "
+                 r"norm \|\|x\|\| ([\d.]+);", line)
+    assert m, line
+    fun, pl, cf, norm = map(float, m.groups())
+    assert abs(pl + cf + norm - fun) < 2e-6
+    assert cli.main(["plan", "--objective", "length", "--minimizer", "de"]) in (0, 1)
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("fitness"))
+    assert "norm" not in line and "path length" in line

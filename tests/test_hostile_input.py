@@ -322,7 +322,8 @@ def test_a_billion_runs_are_refused_before_any_work(capsys):
 
 
 # 1001 runs: batches of 500, 500 and 1 (three reports, as 1200 gave), a sixth cheaper.
-PROGRESS_LINE = re.compile(r"^(robust|nominal) path: (\d+)/1001 runs, \d+ s, about \d+ s left$")
+PROGRESS_LINE = re.compile(r"^(robust|nominal) path: (\d+)/1001 runs \(\d+% of all\), "
+                           r"[\d a-z]+ elapsed, about [\d a-z]+ left$")
 
 
 @pytest.mark.parametrize("json_mode", [False, True], ids=["human", "json"])

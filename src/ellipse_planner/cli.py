@@ -13,8 +13,9 @@ that it gets its own error message; a long value is cut short when an error echo
 
 ``robustness --runs`` takes 1 to 10,000,000 runs
 (:data:`ellipse_planner.robustness.MAX_RUNS`) and reports its progress on stderr, in
-``--json`` mode too: a line per batch of runs with the time left (at most one a second, and
-always the last), so that a long study is not silent.
+``--json`` mode too: a line at each 10 % of the runs of both paths (and at least every 30 s
+between), with one estimate of the time left over both, so that a long study is not silent
+and not a line a second.
 
 With ``--json``, ``plan`` and ``robustness`` print one line of strict JSON (RFC 8259, which
 has no ``Infinity`` or ``NaN``): a number that is not finite is written ``null``.  That
@@ -47,7 +48,7 @@ from .sweep import MAX_TASKS
 __all__ = ["main"]
 
 PROGRESS_EVERY = 25  # generations between progress lines of `plan`
-PROGRESS_SECONDS = 1.0  # [s] least time between progress lines (`robustness`, `sweep`)
+PROGRESS_SECONDS = 1.0  # [s] least time between `sweep`'s progress lines
 
 
 # Every spelling of a negative number that float() reads, "-inf" and "-1e3" included.
@@ -482,13 +483,8 @@ def _plan(args):
     else:
         print(f"{'success' if res.success else 'FAILED'}: {res.message}")
         print(f"x = [{', '.join(f'{v:.6f}' for v in res.x)}]")
-        terms = {"paper": f"path length {res.path_length:.6f} + collisions {res.collisions} "
-                          f"+ norm",
-                 "length": f"path length {res.path_length:.6f} + collisions {res.collisions}",
-                 "time": f"arrival time {res.t_goal:.6f} + collisions {res.collisions}"}
-        print(f"fitness {res.fun:.6f} = {terms.get(res.cost, res.cost)}; max obstacle "
-              f"function {res.max_obstacle_function:.4f} at t = "
-              f"{res.t_max_obstacle_function:.2f} s")
+        print(f"fitness {res.fun:.6f} = {_fitness_terms(res)}; max obstacle function "
+              f"{res.max_obstacle_function:.4f} at t = {res.t_max_obstacle_function:.2f} s")
         if res.nit or not res.seed_routes:
             print(f"{res.nit} generations, {res.nfev} evaluations, {seconds:.3f} s")
         else:
@@ -498,28 +494,64 @@ def _plan(args):
     return 0 if res.success else 1
 
 
+def _fitness_terms(res):
+    """The fitness's terms as the cost adds them, each with its value: the paper's
+    ``PL + CF + ||x||``, the length's ``PL + CF`` or the time's ``T + CF``, and whatever the
+    speed limit's penalty adds."""
+    cf = int(res.collisions)
+    if res.cost == "paper":
+        norm = float(np.sqrt(np.dot(res.x, res.x)))
+        parts, known = [f"path length {res.path_length:.6f}", f"collisions {cf}",
+                        f"norm ||x|| {norm:.6f}"], res.path_length + cf + norm
+    elif res.cost == "time":
+        parts, known = [f"arrival time {res.t_goal:.6f}", f"collisions {cf}"], res.t_goal + cf
+    elif res.cost == "length":
+        parts, known = [f"path length {res.path_length:.6f}", f"collisions {cf}"], \
+            res.path_length + cf
+    else:  # a registered cost of someone else's: its name
+        return str(res.cost)
+    rest = float(res.fun) - known
+    if np.isfinite(rest) and abs(rest) > 1e-9 * max(1.0, abs(float(res.fun))):
+        parts.append(f"speed penalty {rest:.6f}")
+    return " + ".join(parts)
+
+
 def _say(msg):
     print(msg, file=sys.stderr, flush=True)
 
 
-def _runs_progress(label):
-    """A ``progress`` callback for :func:`~ellipse_planner.robustness.robustness`: a line on
-    stderr per batch with the time left, at most one per PROGRESS_SECONDS but always the
-    first (the first estimate) and the last."""
+#: ``robustness``'s progress: a line per 10 % of the runs, and one at least every this many
+#: seconds between them [s] (a run of 2e6 runs printed 573 lines at one a second).
+RUNS_PROGRESS_SECONDS = 30.0
+
+
+def _runs_progress(labels, runs):
+    """``progress`` callbacks for the :func:`~ellipse_planner.robustness.robustness` studies
+    run one after the other, one per label, each of ``runs`` runs: a line on stderr at the
+    first batch, at each 10 % of all the runs, at least every RUNS_PROGRESS_SECONDS between,
+    and at the end, with one estimate of the time left over all of them (it does not
+    restart for the second path)."""
     t0 = time.perf_counter()
-    last = None  # when the last line was printed
+    grand = runs * len(labels)
+    state = {"last": None, "step": 0}
 
-    def report(done, total):
-        nonlocal last
-        now = time.perf_counter()
-        if last is not None and done < total and now - last < PROGRESS_SECONDS:
-            return
-        last = now
-        elapsed = now - t0
-        left = elapsed / done * (total - done)
-        _say(f"{label}: {done}/{total} runs, {elapsed:.0f} s, about {left:.0f} s left")
+    def make(i, label):
+        def report(done, total):
+            now = time.perf_counter()
+            overall = i * runs + done
+            step = 10 * overall // grand
+            first = state["last"] is None
+            if not (first or overall == grand or step > state["step"]
+                    or now - state["last"] >= RUNS_PROGRESS_SECONDS):
+                return
+            state["last"], state["step"] = now, step
+            elapsed = now - t0
+            left = elapsed / overall * (grand - overall)
+            _say(f"{label}: {done}/{total} runs ({100 * overall // grand}% of all), "
+                 f"{_duration(elapsed)} elapsed, about {_duration(left)} left")
+        return report
 
-    return report
+    return [make(i, label) for i, label in enumerate(labels)]
 
 
 def _robustness(args):
@@ -538,12 +570,12 @@ def _robustness(args):
     say(f"{args.runs} runs with {args.perturbation} perturbations, both paths ...")
     # The same seed gives both paths the same perturbations.  The runs report progress in
     # --json mode too (on stderr): they are what can take minutes.
+    robust_progress, nominal_progress = _runs_progress(["robust path", "nominal path"],
+                                                       args.runs)
     res = robustness(scenario, robust.x, runs=args.runs, perturbation=args.perturbation,
-                     rng=args.seed, keep_curves=False, path=path,
-                     progress=_runs_progress("robust path"))
+                     rng=args.seed, keep_curves=False, path=path, progress=robust_progress)
     nom = robustness(scenario, nominal.x, runs=args.runs, perturbation=args.perturbation,
-                     rng=args.seed, keep_curves=False, path=path,
-                     progress=_runs_progress("nominal path"))
+                     rng=args.seed, keep_curves=False, path=path, progress=nominal_progress)
     seconds = time.perf_counter() - t0
     if args.json:
         _print_json({
