@@ -243,7 +243,9 @@ def load_scenario(path):
     Notes
     -----
     At most ``MAX_SCENARIO_BYTES + 1`` bytes are read, so a device or pipe that never ends
-    is refused in bounded memory and time.  A UTF-8 byte-order mark at the start is ignored.
+    is refused in bounded memory and time; a named pipe is read without blocking, and one
+    that sends nothing for :data:`PIPE_TIMEOUT` [s] (no writer, or a stalled one) is refused.
+    A UTF-8 byte-order mark at the start is ignored.
     """
     source = os.fsdecode(path)
     shown = _clip_source(source)
