@@ -194,13 +194,14 @@ def test_minus_zero_is_the_same_plan_as_zero(tmp_path):
     assert [r["h"] for r in read_rows(out)] == ["0.0"]
 
 
-def test_too_many_seeds_are_refused_before_they_are_built(capsys):
+def test_too_many_seeds_are_refused_before_they_are_built(tmp_path, capsys):
     # Before: --seeds 0-10000000 sat for 120 s at 3 GB; larger ranges were MemoryErrors.
     t = time.perf_counter()
     for seeds in ("0-10000000", f"0-{10**30}"):
         with pytest.raises(SystemExit) as exc:  # argparse's own error: one line, status 2
-            cli.main(["sweep", "--out", "x.csv", "--seeds", seeds])
+            cli.main(["sweep", "--out", str(tmp_path / "x.csv"), "--seeds", seeds])
         assert exc.value.code == 2
+    assert not (tmp_path / "x.csv").exists()  # refused before the file is opened
     assert time.perf_counter() - t < 5
     err = capsys.readouterr().err
     assert err.count("at most 100000 seeds") == 2 and "Traceback" not in err
