@@ -39,6 +39,18 @@ __all__ = [
 MAX_MAGNITUDE = 1e6
 
 
+def clip(text, limit=40):
+    """``text`` cut to ``limit`` characters (``...`` at the end), so that a pasted 5000-digit
+    value is not echoed whole in an error message."""
+    text = str(text)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def show(value, limit=60):
+    """``repr(value)`` for a one-line message, cut by :func:`clip`."""
+    return clip(repr(value), limit)
+
+
 def _is_real(value):
     return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 

@@ -35,6 +35,7 @@ import time
 
 import numpy as np
 
+from .checks import clip as _clip
 from .ga import MUTATIONS
 from .gallery import GALLERY
 from .minimizers import MINIMIZERS
@@ -71,12 +72,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(2, f"error: {message} (see {self.prog} --help)\n")
-
-
-def _clip(text, limit=40):
-    """``text`` cut to ``limit`` characters, so that a pasted 5000-digit value is not echoed
-    whole in an error message."""
-    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _nonneg_float(text):

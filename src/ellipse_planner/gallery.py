@@ -55,7 +55,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import bound_number, check_count, register
+from .checks import bound_number, check_count, clip, register
 from .geometry import uncertain_box
 from .scenario import (
     MAX_OBSTACLES,
@@ -337,10 +337,6 @@ def gallery_scenario(name, *, n_obstacles=None, rng=0, h=None, k=None, theta_bou
         "n_obstacles": len(obstacles), "seed": seed})
 
 
-def _clip(text, limit=80):
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
 def scenario_from_spec(spec, *, h=None, k=None, theta_bound=None):
     """The scenario a ``--scenario`` value names, with every obstacle's uncertainty replaced
     where ``h``, ``k`` [length] or ``theta_bound`` [rad] is given.
@@ -361,7 +357,7 @@ def scenario_from_spec(spec, *, h=None, k=None, theta_bound=None):
     if isinstance(spec, str) and spec.startswith("gallery:"):
         parts = spec.split(":")[1:]
         if not 1 <= len(parts) <= 3 or parts[0] not in GALLERY:
-            raise ValueError(f"scenario {_clip(spec)!r}: expected gallery:NAME[:N[:SEED]] "
+            raise ValueError(f"scenario {clip(spec, 80)!r}: expected gallery:NAME[:N[:SEED]] "
                              f"with NAME one of {', '.join(GALLERY)}")
         numbers_ = []
         for what, text in zip(("N", "SEED"), parts[1:], strict=False):
@@ -371,8 +367,8 @@ def scenario_from_spec(spec, *, h=None, k=None, theta_bound=None):
             try:
                 numbers_.append(int(text))
             except ValueError:
-                raise ValueError(f"scenario {_clip(spec)!r}: {what} must be an integer "
-                                 f"(got {_clip(text)!r})") from None
+                raise ValueError(f"scenario {clip(spec, 80)!r}: {what} must be an integer "
+                                 f"(got {clip(text, 80)!r})") from None
         n, seed = (numbers_ + [None, None])[:2]
         return gallery_scenario(parts[0], n_obstacles=n, rng=0 if seed is None else seed,
                                 h=h, k=k, theta_bound=theta_bound)

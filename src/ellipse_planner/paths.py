@@ -474,8 +474,6 @@ def _cox_de_boor_derivative(knots, order, s, first):
     """``d/ds`` of :func:`_cox_de_boor`'s functions, ``(S, order)``: from the order below,
     ``B'_{g,k} = (k - 1) (B_{g,k-1} / (t_{g+k-1} - t_g) - B_{g+1,k-1} / (t_{g+k} - t_{g+1}))``."""
     first = np.asarray(first)
-    if order == 1:
-        return np.zeros((np.size(s), 1))
     low = _cox_de_boor(knots, order - 1, s, first + 1)  # B_{first+1 .. first+order-1, k-1}
     g = first[:, None] + np.arange(order)
     lo = knots[g + order - 1] - knots[g]  # (S, order)

@@ -128,8 +128,6 @@ The rules:
 from __future__ import annotations
 
 import json
-import math
-import numbers
 import os
 import stat
 import tomllib
@@ -137,6 +135,7 @@ import tomllib
 import numpy as np
 
 from .checks import MAX_MAGNITUDE
+from .checks import show as _show
 from .scenario_model import (  # the domain model, gathered here with its files
     MAX_OBSTACLES,
     Obstacle,
@@ -144,6 +143,7 @@ from .scenario_model import (  # the domain model, gathered here with its files
     Sinusoid,
     Table,
     check_scenario,
+    number_problem,
     paper_scenario,
     samples_problem,
     with_uncertainty,
@@ -360,11 +360,6 @@ def _join(parent, child):
     return f"{parent}.{child}" if parent else str(child)
 
 
-def _show(value):
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 class _Reader:
     """Validates parsed scenario data, raising ScenarioError with the key path."""
 
@@ -392,18 +387,9 @@ class _Reader:
         return value
 
     def number(self, key, value):
-        if isinstance(value, bool | np.bool_):
-            self.fail(key, f"must be a number, not a boolean (got {_show(value)})")
-        if not isinstance(value, numbers.Real):
-            self.fail(key, f"must be a number (got {_show(value)})")
-        try:
-            out = float(value)
-        except OverflowError:
-            out = math.inf
-        if not math.isfinite(out):
-            self.fail(key, f"must be finite (got {_show(value)})")
-        if abs(out) > MAX_MAGNITUDE:
-            self.fail(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude (got {_show(value)})")
+        out, problem = number_problem(value)
+        if problem:
+            self.fail(key, problem)
         return out
 
     def nonneg(self, key, value):

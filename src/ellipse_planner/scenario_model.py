@@ -11,11 +11,14 @@ nothing imports back into it.
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .checks import MAX_MAGNITUDE, bound_number, nonneg
+from .checks import show as _show
 from .geometry import uncertain_box
 from .uncertainty import Bounded, Uncertainty
 
@@ -37,28 +40,31 @@ __all__ = [
 MAX_OBSTACLES = 1000
 
 
-def _number(name, value, limit=MAX_MAGNITUDE):
-    """One finite float of magnitude at most ``limit`` (the file reader's messages, for the
-    programmatic constructors)."""
+def number_problem(value, limit=MAX_MAGNITUDE):
+    """``(float, None)`` for a finite real number of magnitude at most ``limit``, else
+    ``(None, problem)`` with the problem as ``'must ...'`` text: the one rule the file
+    reader (:mod:`ellipse_planner.scenario`) and the constructors here both apply."""
     if isinstance(value, bool | np.bool_):
-        raise ValueError(f"{name}: must be a number, not a boolean (got {_show(value)})")
+        return None, f"must be a number, not a boolean (got {_show(value)})"
+    if not isinstance(value, numbers.Real):
+        return None, f"must be a number (got {_show(value)})"
     try:
         out = float(value)
     except OverflowError:
-        out = np.inf
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a number (got {_show(value)})") from None
-    if not np.isfinite(out):
-        raise ValueError(f"{name}: must be finite (got {_show(value)})")
+        out = math.inf
+    if not math.isfinite(out):
+        return None, f"must be finite (got {_show(value)})"
     if abs(out) > limit:
-        raise ValueError(f"{name}: must be at most {limit:g} in magnitude "
-                         f"(got {_show(value)})")
+        return None, f"must be at most {limit:g} in magnitude (got {_show(value)})"
+    return out, None
+
+
+def _number(name, value, limit=MAX_MAGNITUDE):
+    """:func:`number_problem` as a ValueError ``NAME: problem``, for the constructors."""
+    out, problem = number_problem(value, limit)
+    if problem:
+        raise ValueError(f"{name}: {problem}")
     return out
-
-
-def _show(value):
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _float_vector(name, values):

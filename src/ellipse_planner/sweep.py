@@ -62,6 +62,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .checks import clip
 from .gallery import scenario_from_spec
 from .paths import get_path
 from .planner import plan
@@ -393,7 +394,7 @@ def check_rows(rows, header, key_columns):
                     wrong = column
                     break
         if wrong is not None:
-            bad.append((line, f"column {wrong!r} holds {_short(row[wrong])!r}"))
+            bad.append((line, f"column {wrong!r} holds {clip(row[wrong])!r}"))
             continue
         key = _key(row, key_columns)
         if key in seen:
@@ -402,10 +403,6 @@ def check_rows(rows, header, key_columns):
         seen[key] = line
         good.append(row)
     return good, bad
-
-
-def _short(text, limit=40):
-    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def read_rows(out):
@@ -481,8 +478,8 @@ def _read_checked(out, fh, header, key_columns, redo_bad):
         extra = [c for c in existing if c not in header]
         missing = [c for c in header if c not in existing]
         raise ValueError(f"{out}: holds another sweep's columns, or is not a sweep's file "
-                         f"(only in the file: {_short(', '.join(extra)) or '-'}; only in "
-                         f"this sweep: {_short(', '.join(missing)) or '-'}; or another "
+                         f"(only in the file: {clip(', '.join(extra)) or '-'}; only in "
+                         f"this sweep: {clip(', '.join(missing)) or '-'}; or another "
                          f"order): write to another file")
     rows, bad = check_rows(numbered, header, key_columns)
     if bad and not redo_bad:
@@ -641,16 +638,16 @@ def _check_scheduler_address(scheduler):
     if not sep:
         scheme, rest = "tcp", text
     if scheme == "tls":
-        raise ValueError(f"--scheduler {_short(text)}: tls:// needs certificates, which the "
+        raise ValueError(f"--scheduler {clip(text)}: tls:// needs certificates, which the "
                          f"command line does not take; use a tcp:// address, or "
                          f"run_sweep with a distributed.Client made with security=... in "
                          f"Python")
     if scheme != "tcp":
-        raise ValueError(f"--scheduler {_short(text)}: expected tcp://HOST:PORT (the "
+        raise ValueError(f"--scheduler {clip(text)}: expected tcp://HOST:PORT (the "
                          f"{scheme}:// scheme cannot be used from the command line)")
     host, colon, port = rest.rpartition(":")
     if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ValueError(f"--scheduler {_short(text)}: expected tcp://HOST:PORT")
+        raise ValueError(f"--scheduler {clip(text)}: expected tcp://HOST:PORT")
     return f"tcp://{rest}"
 
 
@@ -687,7 +684,7 @@ def _probe_scheduler(address, timeout):
                          f"scheduler listening there?)") from None
     if exc is not None:  # refused, reset, or bytes that are not Dask's protocol
         raise ValueError(f"--scheduler {address}: cannot connect to a Dask scheduler "
-                         f"({type(exc).__name__}: {_short(str(exc), 80)})") from None
+                         f"({type(exc).__name__}: {clip(str(exc), 80)})") from None
     reply = outcome["reply"]
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
         raise ValueError(f"--scheduler {address}: the server there is not a Dask scheduler")
@@ -707,7 +704,7 @@ def _dask_executor(scheduler, timeout=None):
         client = Client(address, timeout=timeout)
     except Exception as exc:
         raise ValueError(f"--scheduler {address}: cannot connect ({type(exc).__name__}: "
-                         f"{_short(str(exc), 80)})") from None
+                         f"{clip(str(exc), 80)})") from None
     with client:
         yield client.get_executor()
 
