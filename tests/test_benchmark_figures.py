@@ -44,3 +44,17 @@ def test_plot_scaling_reads_the_committed_results():
         assert sizes == [5, 20, 50, 200, 1000]
     finally:
         plt.close(ax.figure)
+
+
+def test_plot_scaling_keys_the_open_marker_only_when_one_is_drawn():
+    # The legend explained open markers that were not there (issue 23, item 8).
+    key = "scaled from fewer runs (memory cap)"
+    for capped in (False, True):
+        ax = plot_scaling({"rows": [row(5), row(50, capped=capped)]})
+        try:
+            labels = [t.get_text() for t in ax.get_legend().get_texts()]
+            open_markers = [line for line in ax.get_lines()
+                            if line.get_marker() == "o" and line.get_markerfacecolor() == "white"]
+            assert (key in labels) == capped == bool(open_markers)
+        finally:
+            plt.close(ax.figure)

@@ -42,7 +42,9 @@ def test_planner_paths_draw_one_line_per_path():
     ax = plot_planner_paths(sc, rows, times=(1.0, 3.0))
     labels = [ln.get_label() for ln in ax.get_lines()]
     assert "a" in labels and "b" in labels
-    assert len(ax.get_legend().get_texts()) == 2
+    keys = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert keys[:2] == ["a", "b"] and len(keys) == 5  # and the dots, the boxes, the ellipses
+    assert "robot at t = 1, 3 s" in keys[2] and "box at t = 1, 3 s (grey" in keys[3]
     with pytest.raises(ValueError, match="rows"):
         plot_planner_paths(sc, {"bad": [[0, 0], [1, 1]]})
     with pytest.raises(ValueError, match="at least one"):
@@ -56,4 +58,7 @@ def test_length_distributions_one_box_per_planner():
                                     ax=ax)
     assert out is ax and [t.get_text() for t in ax.get_yticklabels()] == ["x", "y"]
     assert ax.get_xlabel() == "path length [length]"
+    keys = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert keys[0].startswith("box: ") and "median" in keys and keys[-1].startswith("straight")
+    assert any(k.startswith("circle: ") for k in keys)  # the outliers' marks explained
     plt.close("all")

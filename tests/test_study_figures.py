@@ -150,6 +150,17 @@ def test_ga_convergence_one_line_per_run_plus_median():
     assert axes[0].get_ylabel()
 
 
+def test_ga_convergence_panels_keep_their_own_y_range():
+    # The best's curves were squashed against the bottom of the mean's y range (issue 23).
+    best, mean, lengths = _histories()
+    mean = mean * 100.0  # a mean fitness far above the best, as in the GA's runs
+    axes = sf.plot_ga_convergence(best, mean, generations=lengths)
+    lo, hi = axes[0].get_ylim()
+    assert lo >= best.min() / 2 and hi <= best.max() * 2
+    assert axes[1].get_ylim()[1] >= mean.max()
+    plt.close(axes[0].figure)
+
+
 def test_ga_convergence_checks_its_input():
     best, mean, lengths = _histories()
     _, axes = plt.subplots(1, 2)

@@ -12,6 +12,8 @@ benchmark of the safe sets' evaluation cost (``benchmarks/results_safe_sets.json
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..geometry import uncertain_set_area
@@ -19,31 +21,53 @@ from ..robustness import scaled_scenario
 from ..safe_sets import SAFE_SETS, get_safe_set, safe_set_area
 from .ga_tuning import run_seeds
 
-__all__ = ["area_over_time", "minimal_detectable_difference", "paired_comparison",
+__all__ = ["area_over_time", "minimal_detectable_difference", "obstacle_areas", "paired_comparison",
            "safe_set_benchmark", "safe_set_study", "study_table", "tradeoff"]
 
 
-def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024):
+def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024, rtol=1e-4, executor=None,
+                   progress=None):
     """Areas of the exact uncertain set and of each safe set for every obstacle at times ``t``.
+
+    ``n_psi`` directions and ``rtol`` for the exact set's area
+    (:func:`~ellipse_planner.geometry.uncertain_set_area`; notebook 02 checks that 128 and
+    1e-3 are within 1e-4 of a fine estimate), four times as many directions for the safe
+    sets'.  ``executor`` runs one obstacle per task (:func:`obstacle_areas`), ``progress``
+    (anything with ``update(n)``) counts the finished obstacles; the result does not depend
+    on either.
 
     Returns
     -------
     dict
         ``"true"`` (the exact uncertain set) and each safe set's name -> array
         ``(obstacles, len(t))`` [length^2].
-        The true area is :func:`~ellipse_planner.geometry.uncertain_set_area`'s estimate.
     """
     safe_sets = [get_safe_set(s).name for s in safe_sets]
     t = np.asarray(t, dtype=float)
-    out = {name: np.empty((len(scenario.obstacles), t.size)) for name in ("true", *safe_sets)}
-    for i, o in enumerate(scenario.obstacles):
-        theta = o.theta(t)
-        bounds = o.bounds(t)  # the uncertainty at each time (issue 20)
-        for j, th in enumerate(theta):
-            args = (o.a, o.b, float(th), *(float(v[j]) for v in bounds))
-            out["true"][i, j] = uncertain_set_area(*args, n_psi=n_psi).area
-            for s in safe_sets:
-                out[s][i, j] = safe_set_area(*args, s, n_psi=4 * n_psi)
+    tasks = [partial(obstacle_areas, o, t, safe_sets, n_psi=n_psi, rtol=rtol)
+             for o in scenario.obstacles]
+    futures = [executor.submit(task) for task in tasks] if executor is not None else None
+    rows = []
+    for i, task in enumerate(tasks):
+        rows.append(futures[i].result() if futures is not None else task())
+        if progress is not None:
+            progress.update(1)
+    return {name: (np.array([r[name] for r in rows]) if rows else np.empty((0, t.size)))
+            for name in ("true", *safe_sets)}
+
+
+def obstacle_areas(obstacle, t, safe_sets=SAFE_SETS, *, n_psi=1024, rtol=1e-4):
+    """One obstacle's row of :func:`area_over_time`: ``{"true" or safe set: (len(t),)}``
+    [length^2]."""
+    t = np.asarray(t, dtype=float)
+    out = {name: np.empty(t.size) for name in ("true", *safe_sets)}
+    theta = obstacle.theta(t)
+    bounds = obstacle.bounds(t)  # the uncertainty at each time (issue 20)
+    for j, th in enumerate(theta):
+        args = (obstacle.a, obstacle.b, float(th), *(float(v[j]) for v in bounds))
+        out["true"][j] = uncertain_set_area(*args, n_psi=n_psi, rtol=rtol).area
+        for s in safe_sets:
+            out[s][j] = safe_set_area(*args, s, n_psi=4 * n_psi)
     return out
 
 

@@ -26,7 +26,8 @@ def plot_scaling(results, ax=None):
 
     One line per quantity (:data:`_SCALING_SERIES`), with a dotted line of slope 1 through
     its smallest size (cost proportional to the obstacle count) for comparison; an open
-    marker is a time scaled from fewer runs than 500 (see the benchmark's ``capped``).
+    marker is a time scaled from fewer runs than 500 (see the benchmark's ``capped``), and the
+    legend explains it only when there is one.
 
     Parameters
     ----------
@@ -46,8 +47,10 @@ def plot_scaling(results, ax=None):
         _, ax = plt.subplots(figsize=(7.0, 5.0))
     rows = sorted(results["rows"], key=lambda r: r["obstacles"])
     n = np.array([r["obstacles"] for r in rows], dtype=float)
+    any_estimated = False
     for key, label, colour in _SCALING_SERIES:
         seconds, estimated = zip(*(_seconds(r, key) for r in rows), strict=True)
+        any_estimated = any_estimated or any(estimated)
         seconds = np.array(seconds)
         ax.plot(n, seconds, "-", color=colour, label=label)
         for x, y, est in zip(n, seconds, estimated, strict=True):
@@ -61,10 +64,10 @@ def plot_scaling(results, ax=None):
     ax.grid(True, which="both", alpha=0.3)
     handles, _ = ax.get_legend_handles_labels()
     handles = handles + [
-        Line2D([], [], ls=":", color="grey", label="proportional to the obstacle count"),
-        Line2D([], [], ls="", marker="o", color="grey", mfc="white",
-               label="scaled from fewer runs (memory cap)"),
-    ]
+        Line2D([], [], ls=":", color="grey", label="proportional to the obstacle count")]
+    if any_estimated:  # a key only for what is drawn
+        handles.append(Line2D([], [], ls="", marker="o", color="grey", mfc="white",
+                              label="scaled from fewer runs (memory cap)"))
     # Below the axes: the lines fill the plot from corner to corner.
     ax.legend(handles=handles, fontsize="small", loc="upper center", ncol=2,
               bbox_to_anchor=(0.5, -0.14))

@@ -57,28 +57,50 @@ def plot_planner_paths(scenario, paths, *, times=(2.0, 4.0, 6.0), ax=None, color
     ax.plot(*scenario.start, "ks", ms=7)
     ax.plot(*scenario.goal, "k*", ms=11)
     frame_domain(ax, scenario)
-    ax.set_title("Paths (dots: the robot at " + ", ".join(f"{v:g}" for v in times)
-                 + " s; grey: boxes then, darker later)", fontsize=10)
-    ax.legend(loc="upper left", fontsize=8)
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    when = ", ".join(f"{v:g}" for v in times)
+    ax.set_title(f"Paths, with the robots and the obstacles at t = {when} s", fontsize=10)
+    # A key for the marks that are not a planner's line: the dots and the grey boxes.
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Line2D([], [], ls="", marker="o", color="0.6", mec="k", ms=5,
+                       label=f"robot at t = {when} s (dots, its path's colour)"),
+                Patch(facecolor="none", edgecolor=str(shades[0]),
+                      label=f"§3.1 box at t = {when} s (grey, darker later)"),
+                Patch(facecolor=str(shades[0]), alpha=0.25, label="nominal ellipse inside it")]
+    ax.legend(handles=handles, loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     return ax
 
 
 def plot_length_distributions(lengths, *, floor=None, ax=None):
     """Box plots of path lengths per planner (``label -> lengths``), with the straight-line
-    floor as a dashed line."""
+    floor as a dashed line and a key for the box plot's marks."""
     import matplotlib.pyplot as plt
 
     if not lengths:
         raise ValueError("lengths must hold at least one planner")
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 4.0))
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     labels = list(lengths)
-    ax.boxplot([np.asarray(lengths[k], dtype=float) for k in labels], orientation="horizontal")
+    ax.boxplot([np.asarray(lengths[k], dtype=float) for k in labels], orientation="horizontal",
+               flierprops={"marker": "o", "markersize": 4})
     ax.set_yticks(np.arange(1, len(labels) + 1), labels, fontsize=8)
+    handles = [Patch(facecolor="none", edgecolor="k", label="box: middle half of the seeds"),
+               Line2D([], [], color="C1", label="median"),
+               Line2D([], [], color="k", lw=1,
+                      label="whiskers: to the last seed within 1.5 box widths"),
+               Line2D([], [], ls="", marker="o", mfc="none", color="k", ms=4,
+                      label="circle: a seed beyond the whiskers")]
     if floor is not None:
-        ax.axvline(floor, color="k", ls="--", lw=1, label=f"straight line {floor:.4f}")
-        ax.legend(loc="lower right", fontsize=8)
+        ax.axvline(floor, color="k", ls="--", lw=1)
+        handles.append(Line2D([], [], color="k", ls="--", lw=1,
+                              label=f"straight line {floor:.4f}"))
+    ax.legend(handles=handles, loc="lower right", fontsize=7)
     ax.set_xlabel("path length [length]")
     ax.set_title("Path length per planner, one per seed", fontsize=10)
     ax.grid(alpha=0.3, axis="x")

@@ -294,8 +294,10 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
                  colors=32):
     """GIF of the robot, the nominal and one perturbed set of ellipses, and the boxes moving.
 
-    ``duration`` [s] of simulated time defaults to the path's ``t_goal``, sampled at ``fps``
-    frames per second of simulated time (played at that rate).  The frames are drawn with
+    ``duration`` [s] of simulated time defaults to the scenario's horizon: the robot's wait at
+    the goal after ``t_goal`` is shown too, as the certificate covers it (the time stamp then
+    says "at the goal").  Frames are sampled at ``fps`` per second of simulated time (played
+    at that rate).  The frames are drawn with
     Agg and written by Pillow with one adaptive palette of ``colors`` colours for all of
     them, which keeps the file small (flat colours compress well) and the text legible.
     """
@@ -304,7 +306,7 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
 
     path = resolve_path(scenario, path)
     x = np.asarray(x, dtype=float)
-    duration = path.t_goal if duration is None else float(duration)
+    duration = float(scenario.horizon) if duration is None else float(duration)
     times = np.linspace(0.0, duration, int(round(duration * fps)) + 1)
     trail = path.positions(x[None], np.linspace(0, path.t_goal, CURVE_SAMPLES))[0]
     robot = path.positions(x[None], times)[0]
@@ -336,7 +338,8 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
                           for u, b in zip(unit[j], o.bounds(tk), strict=True))
             actual[j].set_xy(ellipse_points(o.a, o.b, th + tu, xc + xu, yc + yu, n=90))
         dot.set_data([robot[i, 0]], [robot[i, 1]])
-        stamp.set_text(f"t = {times[i]:.2f} s")
+        stamp.set_text(f"t = {times[i]:.2f} s"
+                       + (" (at the goal)" if times[i] >= path.t_goal else ""))
         return [*boxes, *nominal, *actual, dot, stamp]
 
     fig.set_dpi(dpi)
@@ -357,6 +360,27 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
     return filename
 
 
+def uncertainty_text(scenario):
+    """The scenario's uncertainty for a figure's title: ``"h = k = 0.02, Θ = 10°"`` when every
+    obstacle has the same constant bounds, else ``"uncertainty per obstacle"``."""
+    ts = np.linspace(0.0, float(scenario.horizon), 11)  # [s]
+    if not scenario.obstacles:
+        return "no obstacles"
+    # (obstacles, 3, times): h, k and the rotation bound of each obstacle at each time
+    b = np.stack([np.stack([np.broadcast_to(np.ravel(v), ts.shape) for v in o.bounds(ts)])
+                  for o in scenario.obstacles])
+    if np.ptp(b, axis=(0, 2)).max() > 0:
+        return "uncertainty per obstacle"
+    h, k, theta = b[0, :, 0]
+    centre = f"h = k = {h:g}" if h == k else f"h = {h:g}, k = {k:g}"
+    return f"{centre}, Θ = {np.degrees(theta):g}°"
+
+
+#: How a figure's title names each safe set ("planned against the exact set", not "... the
+#: exact").
+SAFE_SET_LABELS = {"box": "box", "hull": "hull", "exact": "exact set"}
+
+
 def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, axes=None,
                     show_exact=True, path=None):
     """The paths planned against each safe set, side by side with those safe sets.
@@ -364,8 +388,11 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
     One panel per entry of ``paths`` (a dict ``safe_set -> x``, e.g. ``{"box": ...,
     "hull": ..., "exact": ...}``): the path, coloured by time, and every obstacle's safe set
     (:mod:`ellipse_planner.safe_sets`) at ``times`` [s] with the exact uncertain set filled
-    inside it (when ``show_exact``) and the robot's position marked.  The panel of
-    ``highlight`` gets a thick frame.  ``axes``: as many Axes as paths, or None.
+    inside it (when ``show_exact``) and the robot's position marked.  Each panel's title
+    names its safe set (:data:`SAFE_SET_LABELS`; ``highlight``'s as the other figures' one)
+    and gives the path's fitness and length, on two lines so that side-by-side titles never
+    run into each other.  ``axes``: as many Axes as paths, or None.  The time colours' key is
+    :func:`~ellipse_planner.viz.study_figures.plot_safe_set_paths`'s.
 
     Returns
     -------
@@ -408,11 +435,12 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
         ax.plot(*scenario.start, "ks", ms=7)
         ax.plot(*scenario.goal, "k*", ms=11)
         frame_domain(ax, scenario)
-        ax.set_title(f"planned against the {name}: fitness {rep['fun']:.4f}, "
-                     f"PL {rep['path_length']:.4f}", fontsize=10)
+        # Two short lines: a panel's title stays within its own axes (three side by side).
+        ax.set_title(f"planned against the {SAFE_SET_LABELS.get(name, name)}"
+                     + (" (the other figures' safe set)" if name == highlight else "")
+                     + f"\nfitness {rep['fun']:.4f}, path length {rep['path_length']:.4f}",
+                     fontsize=10)
         ax.grid(alpha=0.3)
-        if name == highlight:  # named in the title, not by an unexplained thick frame
-            ax.set_title(ax.get_title() + " (the figures' safe set)", fontsize=10)
     axes[0].figure.suptitle("Safe sets (outlines) around the exact uncertain sets (filled) at "
                             + ", ".join(f"{v:g}" for v in times) + " s", fontsize=11)
     return axes
@@ -501,7 +529,10 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     def beyond_box():
         paths = {s: planned().x if s == safe_set else plan(scenario, rng=seed, safe_set=s).x
                  for s in SAFE_SETS}
-        return plot_beyond_box(scenario, paths, highlight=safe_set)
+        from .study_figures import plot_safe_set_paths  # it draws with this module's help
+
+        return plot_safe_set_paths(scenario, paths, uncertainty=uncertainty_text(scenario),
+                                   highlight=safe_set)
 
     # (file, drawing, also as PDF): the paper's figures get a vector copy for a manuscript.
     jobs = [

@@ -375,6 +375,10 @@ def safe_set_panel(scenario=None, **start):
 __all__ += ["safe_set_panel"]
 
 
+ORDER_RANGE = (2, 6)  # notebook 06's panel: orders of the clamped B-spline
+CONTROL_POINTS_RANGE = (5, 12)  # and its numbers of control points (at least the order)
+
+
 def smooth_path_panel(scenario=None, **start):
     """Run button panel: plan a smooth certified path (notebook 06).
 
@@ -383,6 +387,11 @@ def smooth_path_panel(scenario=None, **start):
     path on ``scenario`` (default the paper's) with
     :func:`~ellipse_planner.planner.plan` and draws it with the boxes
     (:func:`~ellipse_planner.viz.figures.plot_path`).
+
+    The sliders offer :data:`ORDER_RANGE` and :data:`CONTROL_POINTS_RANGE`.  The panel says
+    how the path was found (the lattice seed and refinement, or the GA fallback) and how long
+    it took, in the title and a line below; the planner's progress lines appear while a
+    fallback runs.
 
     Returns an ``ipywidgets.interactive`` (manual); ``.result`` is the plan's result.
     """
@@ -400,22 +409,39 @@ def smooth_path_panel(scenario=None, **start):
     state = {}
 
     def run(order, control_points, v_max, seed):
+        import time
+
         _close_previous(state)
         control_points = max(control_points, order)  # a clamped spline needs n >= order
         family = bspline_path(scenario, order=order, control_points=control_points)
-        res = plan(scenario, rng=seed, path=family, v_max=v_max)
+        t0 = time.perf_counter()
+        # The planner's progress (the minimizer fallback starts, then about once a second)
+        # goes to the panel's output, so a slow fallback is never a silent greyed-out button.
+        res = plan(scenario, rng=seed, path=family, v_max=v_max,
+                   progress=lambda msg: print(msg, flush=True))
+        seconds = time.perf_counter() - t0
         ax = plot_path(scenario, res.x, path=family, times=(0.0, 2.0, 4.0, 6.0))
         state["fig"] = ax.figure
+        how = "GA fallback" if res.fallback else "lattice seed + refinement"
         ax.set_title(f"order {order}, {control_points} control points, v_max {v_max:g}: "
                      f"length {res.path_length:.4f}, arrival {res.t_goal:.2f} s, "
-                     + ("certified" if res.certified else "NOT certified"), fontsize=9)
+                     + ("certified" if res.certified else "NOT certified")
+                     + f"\n{how}, {seconds:.1f} s", fontsize=9)
+        print(f"{'planned' if res.success else 'FAILED'} in {seconds:.1f} s by the {how}: "
+              f"{res.message}")
+        tried = [r for r in (res.seed_routes or []) if r.get("found")]
+        if tried:  # why a plan took long: each route refined, and how it ended
+            print("routes refined: " + "; ".join(
+                f"{r['route']} ({'chosen' if r.get('chosen') else r.get('message', '?')})"
+                for r in tried))
         plt.show()
         return res
 
     return _interactive(
         run, manual=True,
-        order=_slider("int", p["order"], 2, 6, 1, "order"),
-        control_points=_slider("int", p["control_points"], 3, 10, 1, "control points"),
+        order=_slider("int", p["order"], *ORDER_RANGE, 1, "order"),
+        control_points=_slider("int", p["control_points"], *CONTROL_POINTS_RANGE, 1,
+                               "control points"),
         v_max=_slider("float", p["v_max"], 0.3, 3.0, 0.1, "v_max", ".1f"),
         seed=_slider("int", p["seed"], 0, 99, 1, "seed"),
     )

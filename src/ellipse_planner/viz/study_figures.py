@@ -301,9 +301,9 @@ def plot_ga_convergence(best, mean, *, generations=None, zoom=(2.55, 3.3),
                         settings="paper settings", axes=None):
     """Notebook 03, section 1: best and mean fitness per generation over many GA runs.
 
-    Left the best (blue), right the mean (orange) fitness of each generation (log y): one
-    faint line per run and the median over the runs in black.  An inset on the left zooms
-    into the best fitness (linear y, ``zoom``).
+    Left the best (blue), right the mean (orange) fitness of each generation (log y, each
+    panel its own range): one faint line per run and the median over the runs in black.  An
+    inset on the left zooms into the best fitness (linear y, ``zoom``).
 
     Parameters
     ----------
@@ -337,7 +337,9 @@ def plot_ga_convergence(best, mean, *, generations=None, zoom=(2.55, 3.3),
     generations = [int(g) for g in generations]
     if any(not 1 <= g <= best.shape[1] for g in generations):
         raise ValueError(f"generations must lie in [1, {best.shape[1]}] (got {generations})")
-    axes, _ = _many_axes(axes, 2, nrows=1, ncols=2, figsize=(13, 4.8), sharey=True)
+    # Each panel its own y range: shared with the mean's (up to thousands), the best's
+    # curves (2.6 to 30) were squashed against the bottom.
+    axes, _ = _many_axes(axes, 2, nrows=1, ncols=2, figsize=(13, 4.8))
     for ax, key, curves, colour in zip(axes, ("best", "mean"), (best, mean),
                                        ("tab:blue", "tab:orange"), strict=True):
         for row, g in zip(curves, generations, strict=True):  # keyed by the title
@@ -349,7 +351,8 @@ def plot_ga_convergence(best, mean, *, generations=None, zoom=(2.55, 3.3),
                      fontsize=10)
         ax.grid(alpha=0.3, which="both")
         ax.legend()
-    axes[0].set_ylabel("fitness PL + CF + ||x|| [-]\n(margin-grown boxes; CF is a count)")
+    for ax in axes:
+        ax.set_ylabel("fitness PL + CF + ||x|| [-]\n(margin-grown boxes; CF is a count)")
     inset = axes[0].inset_axes([0.45, 0.35, 0.5, 0.5])
     inset.plot(best.T, color="tab:blue", alpha=0.25, lw=0.8)
     inset.plot(np.median(best, axis=0), color="k", lw=1.5)
@@ -670,13 +673,15 @@ def add_time_colorbar(axes, t_end, *, times=None, label="time t [s]"):
 
 
 def plot_safe_set_paths(scenario, paths, *, uncertainty=None, times=(1.5, 3.0, 4.5),
-                        path=None, axes=None):
+                        path=None, axes=None, highlight=None):
     """Notebook 05, sections 3 and 5: the paths planned against each safe set, side by side.
 
     :func:`~ellipse_planner.viz.figures.plot_beyond_box` (one panel per safe set: the path
     coloured by time, every obstacle's safe set at ``times`` with its exact uncertain set
-    filled inside and the robot's position), no panel singled out, with a colour key for the
-    time (:func:`add_time_colorbar`) and a title that states the uncertainty.
+    filled inside and the robot's position), with a colour key for the time
+    (:func:`add_time_colorbar`) and a title that states the uncertainty.  ``figures/
+    fig_beyond_box.png`` is this figure (``highlight``: the safe set the other figures use,
+    named in its panel's title).
 
     Parameters
     ----------
@@ -698,7 +703,8 @@ def plot_safe_set_paths(scenario, paths, *, uncertainty=None, times=(1.5, 3.0, 4
     """
     if len(paths) == 0:
         raise ValueError("paths must hold at least one safe set (got none)")
-    axes = plot_beyond_box(scenario, paths, times=times, highlight=None, axes=axes, path=path)
+    axes = plot_beyond_box(scenario, paths, times=times, highlight=highlight, axes=axes,
+                           path=path)
     t_end = resolve_path(scenario, path).t_goal
     add_time_colorbar(axes, t_end, times=times,
                       label="time t [s]: path, safe sets and robot (dots)")

@@ -3,8 +3,60 @@
 from __future__ import annotations
 
 import html
+import re
 
-__all__ = ["Table", "format_markdown", "format_table"]
+__all__ = ["Table", "fmt", "format_markdown", "format_table", "prose"]
+
+_NEGATIVE_ZERO = re.compile(r"^(\s*)-(0*(?:\.0*)?(?:[eE][+-]?\d+)?%?)$")
+
+
+def fmt(value, spec):
+    """``format(value, spec)``, but a number that rounds to zero shows no minus sign ("0.000",
+    not "-0.000"; "+0.000" where ``spec`` asks for a sign; the width kept).
+
+    >>> fmt(-0.0001, ".3f"), fmt(-0.0001, "+.3f"), fmt(-0.2, ".1f"), fmt(-0.0001, "7.3f")
+    ('0.000', '+0.000', '-0.2', '  0.000')
+    """
+    text = format(value, spec)
+    if isinstance(value, str):
+        return text
+    m = _NEGATIVE_ZERO.match(text)
+    if m is None:
+        return text
+    sign = "+" if "+" in spec else (" " if m[1] else "")
+    return f"{m[1]}{sign}{m[2]}"
+
+
+# A line that starts a block of its own in generated prose: a bullet, a heading, a quote or a
+# table row, written at the left margin.  Any other line continues the one before it.
+_STARTS_BLOCK = re.compile(r"(?:[*+-]|#{1,6}|>|\|)(?:\s|$)")
+
+
+def prose(text):
+    r"""Markdown written as a wrapped f-string, with its soft line breaks removed.
+
+    A notebook's conclusions are f-strings wrapped at 100 columns; a value interpolated at the
+    start of a wrapped line can make markdown read that line as a new block ("9141) and ..."
+    starts an ordered list, and splits the bullet it was in).  Here each paragraph and each
+    bullet becomes one line: blank lines separate paragraphs, and a new block starts only at
+    a line written at the left margin with ``*``, ``-``, ``+``, ``#``, ``>`` or ``|``
+    (:data:`_STARTS_BLOCK`); every other line is joined to the one before with a space.
+    Numbered lists are not recognised: write them as bullets.
+
+    >>> print(prose("* a count of\n  9141) and more\n* b"))
+    * a count of 9141) and more
+    * b
+    """
+    out = []
+    for block in re.split(r"\n[ \t]*\n", text.strip("\n")):
+        lines = []
+        for line in block.split("\n"):
+            if not lines or _STARTS_BLOCK.match(line):
+                lines.append(line.rstrip())
+            elif line.strip():
+                lines[-1] = f"{lines[-1]} {line.strip()}"
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
 
 
 def format_table(header, rows, formats):
@@ -15,14 +67,14 @@ def format_table(header, rows, formats):
     -  ----
     1  0.50
     """
-    cells = [[format(v, f) for v, f in zip(r, formats, strict=True)] for r in rows]
+    cells = [[fmt(v, f) for v, f in zip(r, formats, strict=True)] for r in rows]
     widths = [max(len(str(hd)), *(len(c[i]) for c in cells)) for i, hd in enumerate(header)]
     left = [f == "s" for f in formats]
-    fmt = lambda r: "  ".join(  # noqa: E731
+    line = lambda r: "  ".join(  # noqa: E731
         c.ljust(w) if lj else c.rjust(w) for c, w, lj in zip(r, widths, left, strict=True)
     ).rstrip()
-    lines = [fmt([str(hd) for hd in header]), fmt(["-" * w for w in widths])]
-    return "\n".join(lines + [fmt(c) for c in cells])
+    lines = [line([str(hd) for hd in header]), line(["-" * w for w in widths])]
+    return "\n".join(lines + [line(c) for c in cells])
 
 
 def format_markdown(rows, header=("quantity", "paper", "ours")):
@@ -71,7 +123,7 @@ class Table:
                 raise ValueError(f"rows[{i}] must hold one value per column: "
                                  f"{len(self.header)} (got {len(r)})")
         try:
-            self.cells = [[format(v, f) for v, f in zip(r, self.formats, strict=True)]
+            self.cells = [[fmt(v, f) for v, f in zip(r, self.formats, strict=True)]
                           for r in self.rows]
         except (TypeError, ValueError) as exc:
             raise ValueError(f"a value does not fit its column's format: {exc}") from None
