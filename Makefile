@@ -8,7 +8,7 @@ export MPLBACKEND ?= Agg
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 SUDO      := $(if $(filter 0,$(shell id -u)),,sudo)
 
-.PHONY: test test-browser figures lab bench lock clean
+.PHONY: test test-browser figures lab trust refresh bench lock clean
 
 $(STAMP): environment.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -41,8 +41,22 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_ompl.py
 	$(BIN)/python benchmarks/bench_scaling.py
 
+# A fresh clone's notebooks are untrusted, and JupyterLab then shows a slider panel's saved
+# state as text ("interactive(children=(FloatSlider(...") until the notebook is run: trust
+# the tracked notebooks (a signature in Jupyter's own database; the files stay as they are).
+trust: $(STAMP)
+	$(BIN)/jupyter trust notebooks/*.ipynb
+
+# Re-execute the notebooks in place, one fresh kernel at a time, with the inline backend
+# (NB=notebooks/05_beyond_the_box.ipynb for one), write the run times that their prose and the
+# README state from the stored cells' timings, and trust them (ellipse_planner.viz.refresh).
+NB ?= notebooks/*.ipynb
+refresh: $(STAMP)
+	$(BIN)/python -m ellipse_planner.viz.refresh $(NB) --stamp notebooks/*.ipynb --readme README.md
+	$(BIN)/jupyter trust notebooks/*.ipynb
+
 # Without MPLBACKEND, so that the kernels draw inline (the Agg default above is for headless runs).
-lab: $(STAMP)
+lab: trust
 	env -u MPLBACKEND $(BIN)/jupyter lab --ip=127.0.0.1 --no-browser $(ROOT_FLAG) notebooks
 
 # Regenerate environment.lock (needs the package index); uv lives in its own venv.

@@ -15,6 +15,18 @@ from jupyterlab_harness import ARTIFACTS, CHROMIUM_ARGS, copy_notebooks, noteboo
 
 @pytest.fixture
 def lab_server(tmp_path, request):
+    """A JupyterLab on trusted copies of the notebooks, as ``make lab`` sets it up."""
+    yield from _lab_server(tmp_path, request, trust=True)
+
+
+@pytest.fixture
+def untrusted_lab_server(tmp_path, request):
+    """As ``lab_server``, but the copies are left untrusted, as on a fresh clone without
+    ``make lab``."""
+    yield from _lab_server(tmp_path, request, trust=False)
+
+
+def _lab_server(tmp_path, request, trust):
     """A JupyterLab serving a copy of the notebook folder, isolated in ``tmp_path``, stopped
     afterwards.
 
@@ -24,7 +36,7 @@ def lab_server(tmp_path, request):
     package's source, so the copy needs nothing else."""
     root = copy_notebooks(notebook_dir(), tmp_path / "notebooks")
     try:
-        with running_lab(tmp_path, root) as server:
+        with running_lab(tmp_path, root, trust=trust) as server:
             yield server
     finally:
         log = tmp_path / "jupyterlab.log"

@@ -139,9 +139,22 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
+def trust_notebooks(jupyter: str, root: Path, env: dict) -> None:
+    """What ``make lab`` does first (its ``trust`` target): ``jupyter trust`` every notebook of
+    ``root``, recorded in ``env``'s Jupyter data dir, so that JupyterLab renders the notebooks'
+    saved widget state (the slider panels) when they are opened, before anything runs."""
+    notebooks = sorted(str(p) for p in root.glob("*.ipynb"))
+    if notebooks:
+        subprocess.run([jupyter, "trust", *notebooks], env=env, check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
 @contextlib.contextmanager
-def running_lab(workdir: Path, root: Path):
-    """Start JupyterLab serving ``root`` with all its state under ``workdir``; yield a LabServer."""
+def running_lab(workdir: Path, root: Path, trust: bool = True):
+    """Start JupyterLab serving ``root`` with all its state under ``workdir``; yield a LabServer.
+
+    With ``trust`` (the default, as ``make lab``), the notebooks are trusted first
+    (:func:`trust_notebooks`); without it they are as on a fresh clone, untrusted."""
     jupyter = shutil.which("jupyter", path=str(Path(sys.executable).parent))
     if jupyter is None:
         raise RuntimeError(f"no jupyter next to {sys.executable}: install the dev extra")
@@ -166,6 +179,8 @@ def running_lab(workdir: Path, root: Path):
     # nothing in the browser, so the kernel gets its usual inline backend, as in a plain
     # `jupyter lab`.
     env.pop("MPLBACKEND", None)
+    if trust:
+        trust_notebooks(jupyter, root, env)
 
     port, token = _free_port(), secrets.token_hex(24)
     log = workdir / "jupyterlab.log"

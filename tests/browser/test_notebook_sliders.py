@@ -277,6 +277,64 @@ def test_sliders_redraw_in_jupyterlab(name, lab_server, page):
         print(f"{name}: JavaScript errors in the page (not failing the test): {page_errors}")
 
 
+# Reads, for each slider panel the saved widget state renders, its sliders and whether it shows
+# an image; and the text of outputs that show a widget's plain-text stand-in instead.
+OPENED_JS = r"""
+(panel) => ({
+  panels: [...panel.querySelectorAll('.widget-interact')].map(el => ({
+    sliders: el.querySelectorAll('.widget-slider').length,
+    image: !!el.querySelector('img[src^="data:image"]')})),
+  standIns: [...panel.querySelectorAll('.jp-OutputArea-output')]
+    .map(o => o.textContent || '').filter(t => /^\s*interactive\(children=/.test(t))
+    .map(t => t.slice(0, 120))})
+"""
+
+
+def _open_without_running(page, server, name):
+    """Open ``name`` and wait until its saved outputs are rendered; run nothing."""
+    page.set_default_timeout(PAGE_TIMEOUT * 1000)
+    page.goto(server.lab_url(name))
+    nb = Notebook(page, name)
+    nb.panel.locator(".jp-Notebook").wait_for(state="visible")
+    nb.wait_kernel_idle(PAGE_TIMEOUT)  # the widget manager renders once the kernel is up
+    deadline = time.monotonic() + PAGE_TIMEOUT
+    while True:
+        seen = nb.panel.evaluate(OPENED_JS)
+        if (seen["panels"] and all(p["sliders"] and p["image"] for p in seen["panels"])) \
+                or time.monotonic() > deadline:
+            return nb, seen
+        time.sleep(POLL)
+
+
+@pytest.mark.parametrize("name", _cases(), ids=lambda n: n.removesuffix(".ipynb"))
+def test_panels_show_on_first_open(name, lab_server, page):
+    """Opened with ``make lab``'s set-up (the notebooks trusted) and not run, every slider panel
+    shows its sliders and its figure, from the notebook's saved widget state."""
+    if not (lab_server.root / name).exists():
+        pytest.skip(f"{name} does not exist yet in {lab_server.root}")
+    nb, seen = _open_without_running(page, lab_server, name)
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / f"{nb.stem}-first-open.png"))
+    if not seen["panels"] and not seen["standIns"] and name not in NOTEBOOKS:
+        pytest.skip(f"{name} has no slider panel")
+    assert not seen["standIns"], (f"{name}: opened, a panel shows as text, not as widgets: "
+                                  f"{seen['standIns']}")
+    assert seen["panels"], f"{name}: opened, no slider panel is rendered"
+    for i, p in enumerate(seen["panels"]):
+        assert p["sliders"] > 0, f"{name}: panel {i} shows no slider on first open"
+        assert p["image"], f"{name}: panel {i} shows no figure on first open"
+    print(f"{name}: on first open, {len(seen['panels'])} panels with sliders and a figure")
+
+
+def test_untrusted_notebook_shows_text_instead(untrusted_lab_server, page):
+    """The control: the same notebook left untrusted (a fresh clone opened without ``make
+    lab``) shows the panel as text, which is why ``make lab`` trusts the notebooks."""
+    name = NOTEBOOKS[0]
+    nb, seen = _open_without_running(page, untrusted_lab_server, name)
+    assert not seen["panels"], f"{name}: an untrusted notebook rendered its widgets"
+    assert seen["standIns"], f"{name}: an untrusted notebook shows no text stand-in either"
+
+
 def test_tracked_notebooks_untouched(tracked_before):
     """JupyterLab ran copies: the repository's notebooks are byte-identical to before."""
     after = tracked_notebooks()
