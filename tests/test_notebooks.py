@@ -18,7 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ellipse_planner.viz.durations import STORED, notebook_seconds, say, stamp, stated
+
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+README = Path(__file__).resolve().parents[1] / "README.md"
 
 # A cell draws a figure if it shows one or calls a plot_ function of the package.
 DRAWS = re.compile(r"\bplt\.show\(\)|(?<![\w.])plot_\w+\(|\.plot_\w+\(")
@@ -26,11 +29,6 @@ DRAWS = re.compile(r"\bplt\.show\(\)|(?<![\w.])plot_\w+\(|\.plot_\w+\(")
 USES_PLOTTING = re.compile(r"\bplt\.\w+|\bplot_\w+\(")
 PROGRESS = re.compile(r"\bprogress\(|\bProgress\(|\bprogress=")
 DURATION = re.compile(r"\b\d+(\.\d+)?\s*(s|seconds?|min|minutes?)\b")
-# A measured range of run times in the prose ("take 12 to 80 s", "runs in 48 s to 7 min"), and
-# what a cell's stored output says it took ("30 plans in 11.6 s", "notebook body ran in 48 s").
-STATED_RANGE = re.compile(
-    r"\b(take|runs in) (\d+(?:\.\d+)?)(?: (s|min))? to (\d+(?:\.\d+)?) (s|min)\b")
-TOOK = re.compile(r"\bin (\d+(?:\.\d+)?) s\b")
 
 
 def _load(path):
@@ -122,29 +120,102 @@ def _output_text(cell):
                      for o in cell.get("outputs", []))
 
 
+# A run-time claim in the prose that is not the one stamped form (issue 23: "about two
+# minutes", "half a second or so", "205 s in the stored run" above a run of 48 s).
+RUN_TIME_CLAIM = re.compile(
+    r"\b(?:takes?|took|runs? in|ran in|about|under)\s+(?:about\s+)?\d+(?:\.\d+)?"
+    r"(?:\s*(?:to|-|–)\s*\d+(?:\.\d+)?)?\s*(?:s|seconds?|min|minutes?)\b"
+    r"|\b(?:half a (?:second|minute)|a (?:second|minute) or (?:so|two)|a few (?:seconds|minutes)"
+    r"|(?:one|two|three|four|five) minutes|about a (?:second|minute))\b", re.I)
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
-def test_stated_run_times_hold_the_stored_run(path):
-    # A range the prose states ("take A to B s" above a cell, "runs in A to B" for the whole
-    # notebook) must hold the time the stored run printed, so that it cannot go stale silently.
-    cells = _load(path)["cells"]
-    checked = 0
-    for i, cell in enumerate(cells):
+def test_stated_durations_are_the_stored_run(path):
+    # Every duration the prose states is "N s in the stored run", written by `make refresh`
+    # (ellipse_planner.viz.durations) from the cells' stored timings: the next code cell's,
+    # or the whole notebook's in the introduction.
+    nb = _load(path)
+    found = stated(nb)
+    assert any(i == 0 for i, _, _ in found), (
+        f"{path.name}: the introduction must state the notebook's run time "
+        "('N s in the stored run')")
+    for i, m, seconds in found:
+        assert m[0] == f"{say(seconds)} in the stored run", (
+            f"{path.name}, cell {i}: the prose says {m[0]!r}, the stored run took "
+            f"{seconds:.1f} s: run `make refresh` (or python -m ellipse_planner.viz.durations)")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_no_run_time_claim_but_the_stored_run(path):
+    for i, cell in enumerate(_load(path)["cells"]):
         if cell["cell_type"] != "markdown":
             continue
-        for m in STATED_RANGE.finditer(_source(cell)):
-            lo, hi = (float(v) * (60 if unit == "min" else 1)
-                      for v, unit in ((m[2], m[3] or m[5]), (m[4], m[5])))
-            if m[1] == "take":
-                after = next(c for c in cells[i + 1:] if c["cell_type"] == "code")
-                took = TOOK.findall(_output_text(after))
-            else:
-                took = re.findall(r"\bran in (\d+(?:\.\d+)?) s\b", _output_text(cells[-1]))
-            assert took, f"{path.name}: no stored time for {m[0]!r}"
-            assert lo <= float(took[0]) <= hi, (
-                f"{path.name}: the prose says {m[0]!r}, the stored run took {took[0]} s")
-            checked += 1
-    if not checked:
-        pytest.skip(f"{path.name} states no range of run times")
+        text = STORED.sub("", _source(cell))
+        claims = [m[0] for m in RUN_TIME_CLAIM.finditer(text)]
+        assert not claims, (f"{path.name}, cell {i}: run times {claims} are not the stored "
+                            "run's: write 'N s in the stored run' (stamped by make refresh)")
+
+
+def test_readme_gives_each_notebooks_stored_run_time():
+    readme = README.read_text(encoding="utf-8")
+    for path in NOTEBOOKS:
+        row = re.search(rf"^\| `{re.escape(path.name)}` \|.*$", readme, re.M)
+        assert row, f"the README's notebook table has no row for {path.name}"
+        want = f"{say(notebook_seconds(_load(path)))} in the stored run"
+        assert want in row[0], (f"README: {path.name}'s row must give its run time {want!r} "
+                                f"(make refresh writes it): {row[0][-80:]!r}")
+
+
+def test_stamp_rewrites_stale_durations(tmp_path):
+    src = NOTEBOOKS[0]
+    nb = _load(src)
+    nb["cells"][0]["source"] = ["Whole notebook: 999 s in the stored run.\n"]
+    copy = tmp_path / src.name
+    copy.write_text(json.dumps(nb), encoding="utf-8")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"| `{src.name}` | what | 1 s in the stored run |\n", encoding="utf-8")
+    want = f"{say(notebook_seconds(nb))} in the stored run"
+    stale = stamp([copy], readme, check=True)
+    assert [s[2] for s in stale] == [want, f"| `{src.name}` | what | {want} |"]
+    assert "999 s" in copy.read_text()  # --check writes nothing
+    stamp([copy], readme)
+    assert stated(_load(copy))[0][1][0] == want and want in readme.read_text()
+    assert stamp([copy], readme, check=True) == []
+
+
+def _markdown_outputs(nb):
+    for i, cell in enumerate(nb["cells"]):
+        for out in cell.get("outputs", []):
+            md = out.get("data", {}).get("text/markdown")
+            if md is not None:
+                yield i, "".join(md) if isinstance(md, list) else md
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_generated_markdown_renders_as_written(path):
+    # Rendered, a generated conclusion has one list item per bullet it writes at the left
+    # margin and no numbered list: "9141) and 0 runs..." at the start of a wrapped line had
+    # opened an ordered list and split its bullet (issue 23, item 6).
+    import mistune
+
+    for i, text in _markdown_outputs(_load(path)):
+        html = mistune.html(text)
+        bullets = len(re.findall(r"^[*+-] ", text, re.M))
+        assert html.count("<li>") == bullets and "<ol" not in html, (
+            f"{path.name}, cell {i}: {bullets} bullets written, rendered as "
+            f"{html.count('<li>')} list items{' and a numbered list' if '<ol' in html else ''}")
+        assert not re.search(r"\n[ \t]+\S", text), (
+            f"{path.name}, cell {i}: a wrapped line in generated markdown (use viz.tables.prose)")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_markdown_cells_wrap_no_line_into_a_list(path):
+    for i, cell in enumerate(_load(path)["cells"]):
+        if cell["cell_type"] != "markdown":
+            continue
+        for line in _source(cell).splitlines():
+            assert not re.match(r"\s+\d+[.)]\s", line) or re.match(r"\s{0,3}\d+\.\s", line), (
+                f"{path.name}, cell {i}: an indented line starts like a numbered item: {line!r}")
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
@@ -282,3 +353,52 @@ def test_run_tasks_keeps_the_order_with_or_without_an_executor():
     with pytest.raises(ZeroDivisionError):
         run_tasks([partial(divmod, 1, 0)], "divisions", mode="text", file=out)
     assert "stopped at 0/1" in out.getvalue()
+
+
+def test_prose_joins_wrapped_lines_and_keeps_blocks():
+    from ellipse_planner.viz.tables import prose
+
+    text = "* **a** count of\n  9141) and more\n* b\n  ) c\n\nPlain\n  text.\n| t | u |\n| 1 | 2 |"
+    out = prose(text)
+    assert out == "* **a** count of 9141) and more\n* b ) c\n\nPlain text.\n| t | u |\n| 1 | 2 |"
+    import mistune
+
+    assert mistune.html(out).count("<li>") == 2 and "<ol" not in mistune.html(out)
+    assert "<ol" in mistune.html("* a count of\n9141) and more")  # what prose prevents
+
+
+def test_fmt_shows_no_negative_zero():
+    from ellipse_planner.viz.tables import Table, fmt
+
+    assert [fmt(v, s) for v, s in ((-0.0001, ".3f"), (-0.0001, "+.3f"), (-0.0, ".1e"),
+                                   (-0.2, ".1f"), (-0.0001, "7.3f"), (3, "d"), ("x", "s"))] \
+        == ["0.000", "+0.000", "0.0e+00", "-0.2", "  0.000", "3", "x"]
+    assert "-0.000" not in Table(["v"], [[-1e-9]], [".3f"])._repr_html_()
+
+
+def _slug(heading):
+    # GitHub's anchor for a heading: lower case, punctuation dropped, spaces to hyphens.
+    return re.sub(r"\s", "-", re.sub(r"[^\w\s-]", "", heading.strip().lower()))
+
+
+def test_readme_first_screen_and_contents():
+    # Issue 23, item 9: what to run, what to open first and how long it takes, on the first
+    # screen; a contents list whose links all land; reference material in docs/.
+    text = README.read_text(encoding="utf-8")
+    lines = text.splitlines()
+    first = "\n".join(lines[:50])
+    for needed in ("make lab", "01_derivation_check.ipynb", "make test", "trust"):
+        assert needed in first, f"the README's first screen does not say {needed!r}"
+    table = next(i for i, ln in enumerate(lines) if ln.startswith("| notebook | run time |"))
+    assert table < 80, f"the notebooks' table with their run times starts at line {table + 1}"
+    contents = next(ln for ln in text.split("\n\n") if ln.startswith("**Contents:**"))
+    anchors = {_slug(h) for h in re.findall(r"^#{2,3} (.+)$", text, re.M)}
+    links = re.findall(r"\]\(([^)]+)\)", contents)
+    sections = [h for h in re.findall(r"^## (.+)$", text, re.M) if h != "Quick start"]
+    assert {f"#{_slug(h)}" for h in sections} <= set(links), "a section is missing from Contents"
+    root = README.parent
+    for link in links:
+        if link.startswith("#"):
+            assert link[1:] in anchors, f"Contents links to {link}, which is no heading"
+        else:
+            assert (root / link.split("#")[0]).is_file(), f"Contents links to missing {link}"
