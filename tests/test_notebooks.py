@@ -40,6 +40,12 @@ def _source(cell):
     return "".join(src) if isinstance(src, list) else src
 
 
+def _markdown_cells(path):
+    """``(index, source)`` of each markdown cell of the notebook at ``path``."""
+    return [(i, _source(c)) for i, c in enumerate(_load(path)["cells"])
+            if c["cell_type"] == "markdown"]
+
+
 def _code_cells(nb):
     return [c for c in nb["cells"] if c["cell_type"] == "code"]
 
@@ -147,10 +153,8 @@ def test_stated_durations_are_the_stored_run(path):
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_no_run_time_claim_but_the_stored_run(path):
-    for i, cell in enumerate(_load(path)["cells"]):
-        if cell["cell_type"] != "markdown":
-            continue
-        text = STORED.sub("", _source(cell))
+    for i, src in _markdown_cells(path):
+        text = STORED.sub("", src)
         claims = [m[0] for m in RUN_TIME_CLAIM.finditer(text)]
         assert not claims, (f"{path.name}, cell {i}: run times {claims} are not the stored "
                             "run's: write 'N s in the stored run' (stamped by make refresh)")
@@ -210,10 +214,8 @@ def test_generated_markdown_renders_as_written(path):
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_markdown_cells_wrap_no_line_into_a_list(path):
-    for i, cell in enumerate(_load(path)["cells"]):
-        if cell["cell_type"] != "markdown":
-            continue
-        for line in _source(cell).splitlines():
+    for i, src in _markdown_cells(path):
+        for line in src.splitlines():
             assert not re.match(r"\s+\d+[.)]\s", line) or re.match(r"\s{0,3}\d+\.\s", line), (
                 f"{path.name}, cell {i}: an indented line starts like a numbered item: {line!r}")
 
