@@ -35,3 +35,40 @@ def test_robustness_panel_runs_its_callback():
     plt.close("all")
     with pytest.raises(ValueError, match="no control"):
         robustness_panel(dt=0.02)
+
+
+
+def test_smooth_path_panel_says_how_it_planned_and_shows_a_fallbacks_progress(monkeypatch,
+                                                                               capsys):
+    # Issue 23, item 3: a fallback took a minute behind a greyed-out button, silently.  (Out
+    # of a kernel the panel's prints reach stdout; in one, its output area.)
+    pytest.importorskip("ipywidgets")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ellipse_planner import planner
+    from ellipse_planner.viz.panels import CONTROL_POINTS_RANGE, ORDER_RANGE, smooth_path_panel
+    from ellipse_planner.viz.panels import set_and_run
+
+    panel = smooth_path_panel()
+    controls = {c._kwarg: c for c in panel.kwargs_widgets}
+    assert (controls["order"].min, controls["order"].max) == ORDER_RANGE == (2, 6)
+    assert (controls["control_points"].min, controls["control_points"].max) \
+        == CONTROL_POINTS_RANGE == (5, 12)
+    capsys.readouterr()
+    res = set_and_run(panel, order=3, control_points=6)
+    text = capsys.readouterr().out
+    assert not res.fallback and "by the lattice seed + refinement" in text
+    assert "routes refined: " in text and "(chosen)" in text
+    plt.close("all")
+    # No seed route at all: the GA fallback runs, and says so while it runs.
+    monkeypatch.setattr(planner, "SEED_ROUTES", ())
+    monkeypatch.setattr(planner, "DIRECT_ROUTE", None)
+    monkeypatch.setattr(planner, "FALLBACK_BUDGET", 1.0)
+    res = set_and_run(panel, order=3, control_points=6)
+    text = capsys.readouterr().out
+    assert res.fallback and "by the GA fallback" in text
+    assert "budget" in text.split("by the GA fallback")[0]  # the progress came first
+    plt.close("all")
