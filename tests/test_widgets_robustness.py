@@ -49,8 +49,12 @@ def test_smooth_path_panel_says_how_it_planned_and_shows_a_fallbacks_progress(mo
     import matplotlib.pyplot as plt
 
     from ellipse_planner import planner
-    from ellipse_planner.viz.panels import CONTROL_POINTS_RANGE, ORDER_RANGE, smooth_path_panel
-    from ellipse_planner.viz.panels import set_and_run
+    from ellipse_planner.viz.panels import (
+        CONTROL_POINTS_RANGE,
+        ORDER_RANGE,
+        set_and_run,
+        smooth_path_panel,
+    )
 
     panel = smooth_path_panel()
     controls = {c._kwarg: c for c in panel.kwargs_widgets}
