@@ -142,11 +142,14 @@ def test_a_file_with_too_many_obstacles_is_refused_before_it_is_built(tmp_path):
 
 def test_the_largest_scenario_plans_in_bounded_memory():
     # 1000 obstacles: the limit is set where a plan stays well under 2 GB (measured: 0.45 GB)
-    code = ("import resource; from ellipse_planner import plan; "
+    # The peak is this process's own (VmHWM of its address space): ru_maxrss would carry the
+    # forking pytest worker's peak across exec, which made it fail after a heavy test there
+    # (4.4 GB reported for a plan that takes 0.3 GB).
+    code = ("import re; from ellipse_planner import plan; "
             "from ellipse_planner.gallery import gallery_scenario; "
             f"plan(gallery_scenario('crowd', n_obstacles={MAX_OBSTACLES}), rng=0, "
             "population_size=10, max_generations=3, max_attempts=1); "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            "print(re.search(r'VmHWM:\\s+(\\d+) kB', open('/proc/self/status').read())[1])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr[-500:]

@@ -348,7 +348,7 @@ def _limit_address_space():
 
 
 MEMORY_STUDY = """
-import resource
+import re
 import numpy as np
 from ellipse_planner.robustness import robustness
 from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
@@ -362,7 +362,9 @@ obstacles = tuple(
     for i in range(1000))
 res = robustness(Scenario(obstacles=obstacles), [0.3, 0.6, 0.9, 0.05, 0.3, 0.7], runs=30,
                  perturbation="iid", rng=0)
-print(res.runs, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+# this process's own peak (VmHWM): ru_maxrss would carry the forking pytest worker's across exec
+peak_kb = re.search(r"VmHWM:\\s+(\\d+) kB", open("/proc/self/status").read())[1]
+print(res.runs, int(peak_kb) * 1024)
 """
 
 

@@ -27,6 +27,9 @@ from .tables import format_markdown
 
 __all__ = [
     "FIGURE1",
+    "add_time_colorbar",
+    "plot_safe_set_paths",
+    "uncertainty_text",
     "box_corners",
     "frame_domain",
     "animate_path",
@@ -478,6 +481,77 @@ def _write_atomically(path, write):
         tmp.unlink(missing_ok=True)  # nothing left to remove after the rename
 
 
+def add_time_colorbar(axes, t_end, *, times=None, label="time t [s]"):
+    """A colour key for figures that colour the path and the obstacles by time (viridis over
+    ``[0, t_end]`` [s], as :mod:`ellipse_planner.viz.figures` does); ``times`` [s] become its
+    ticks.  A figure that already has a colour bar keeps it and gets no second one.
+
+    Returns
+    -------
+    matplotlib.colorbar.Colorbar or None
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.cm import ScalarMappable
+
+    axes = list(np.ravel(np.asarray(axes, dtype=object)))
+    if not axes:
+        raise ValueError("axes must hold at least one Axes (got none)")
+    if not t_end > 0:
+        raise ValueError(f"t_end must be > 0 [s] (got {t_end!r})")
+    fig = axes[0].figure
+    if any(getattr(a, "_colorbar", None) is not None for a in fig.axes):
+        return None
+    mappable = ScalarMappable(norm=plt.Normalize(0.0, t_end), cmap="viridis")
+    bar = fig.colorbar(mappable, ax=axes, fraction=0.03, pad=0.02, label=label)
+    if times is not None:
+        bar.set_ticks(sorted({0.0, *map(float, times), float(t_end)}))
+    return bar
+
+
+def plot_safe_set_paths(scenario, paths, *, uncertainty=None, times=(1.5, 3.0, 4.5),
+                        path=None, axes=None, highlight=None):
+    """Notebook 05, sections 3 and 5: the paths planned against each safe set, side by side.
+
+    :func:`plot_beyond_box` (one panel per safe set: the path coloured by time, every
+    obstacle's safe set at ``times`` with its exact uncertain set filled inside and the
+    robot's position), with a colour key for the time
+    (:func:`add_time_colorbar`) and a title that states the uncertainty.  ``figures/
+    fig_beyond_box.png`` is this figure (``highlight``: the safe set the other figures use,
+    named in its panel's title).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    paths : dict
+        Safe set name -> the path's free parameters.
+    uncertainty : str, optional
+        The scenario's uncertainty for the title, e.g. ``"h = k = 0.02, Θ = 10°"``.
+    times : sequence of float
+        When to draw the safe sets [s].
+    path : path family, optional
+        As in :func:`~ellipse_planner.paths.resolve_path` (default: the paper's).
+    axes : sequence of matplotlib.axes.Axes, optional
+        One per safe set.
+
+    Returns
+    -------
+    ndarray of matplotlib.axes.Axes
+    """
+    if len(paths) == 0:
+        raise ValueError("paths must hold at least one safe set (got none)")
+    axes = plot_beyond_box(scenario, paths, times=times, highlight=highlight, axes=axes,
+                           path=path)
+    t_end = resolve_path(scenario, path).t_goal
+    add_time_colorbar(axes, t_end, times=times,
+                      label="time t [s]: path, safe sets and robot (dots)")
+    title = ("Paths planned against each safe set; safe sets (outlines) around the exact "
+             "uncertain sets (filled) at " + ", ".join(f"{v:g}" for v in times) + " s")
+    if uncertainty:
+        title += f"\n{uncertainty}"
+    axes[0].figure.suptitle(title, fontsize=11)
+    return axes
+
+
 def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box"):
     """Regenerate every figure into ``out`` (created if missing), write the reproduction table
     to ``out/reproduction.md`` and return its rows
@@ -529,8 +603,6 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     def beyond_box():
         paths = {s: planned().x if s == safe_set else plan(scenario, rng=seed, safe_set=s).x
                  for s in SAFE_SETS}
-        from .study_figures import plot_safe_set_paths  # it draws with this module's help
-
         return plot_safe_set_paths(scenario, paths, uncertainty=uncertainty_text(scenario),
                                    highlight=safe_set)
 
