@@ -31,7 +31,7 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
-__all__ = ["STORED", "cell_seconds", "notebook_seconds", "say", "stamp", "stated"]
+__all__ = ["STORED", "cell_seconds", "notebook_seconds", "phrase", "say", "stamp", "stated"]
 
 #: A duration as the prose states it: a number, a unit, and where it comes from.
 STORED = re.compile(r"(\d+(?:\.\d+)?)\s+(s|min)\s+in\s+the\s+stored\s+run")
@@ -81,6 +81,11 @@ def say(seconds):
     return f"{seconds / 60:.1f} min"
 
 
+def phrase(seconds):
+    """The stamped form of a duration: ``"12 s in the stored run"`` (:func:`say`)."""
+    return f"{say(seconds)} in the stored run"
+
+
 def _source(cell):
     src = cell.get("source", "")
     return "".join(src) if isinstance(src, list) else src
@@ -111,7 +116,7 @@ def stated(nb):
 
 
 def _stamp_text(text, seconds):
-    return STORED.sub(lambda m: f"{say(seconds)} in the stored run", text)
+    return STORED.sub(lambda m: phrase(seconds), text)
 
 
 def stamp(paths, readme=None, *, check=False):
@@ -126,7 +131,7 @@ def stamp(paths, readme=None, *, check=False):
         totals[path.name] = notebook_seconds(nb)
         changed = False
         for i, m, seconds in reversed(stated(nb)):
-            new = f"{say(seconds)} in the stored run"
+            new = phrase(seconds)
             if m[0] != new:
                 stale.append((f"{path.name} cell {i}", m[0], new))
                 src = _source(nb["cells"][i])

@@ -11,6 +11,8 @@ after its headless slider check, so a reader meets the panel as the text describ
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from ..geometry import conservativeness, uncertain_box, world_aabb
@@ -409,8 +411,6 @@ def smooth_path_panel(scenario=None, **start):
     state = {}
 
     def run(order, control_points, v_max, seed):
-        import time
-
         _close_previous(state)
         control_points = max(control_points, order)  # a clamped spline needs n >= order
         family = bspline_path(scenario, order=order, control_points=control_points)
