@@ -222,3 +222,43 @@ def test_area_over_time_orders_the_sets():
     assert np.all(areas["box"] > areas["hull"])
     assert np.all(areas["hull"] >= areas["exact"])
     assert np.all(areas["exact"] >= areas["true"] * (1 - 1e-4))
+
+
+def test_grid_frames_are_reused_bit_for_bit_and_bounded(monkeypatch):
+    # A plan builds the same frames once per margin; the kept ones must be what a fresh
+    # computation gives, read-only, keyed by the obstacles' identity and the times' bits,
+    # and the cache must stay within its byte budget.
+    from ellipse_planner import safe_sets as S
+
+    sc = paper_scenario()
+    t = np.linspace(0.0, 10.0, 1001)
+    for name in ("box", "hull", "exact"):
+        s = SAFE_SETS[name]
+        monkeypatch.setattr(S, "_FRAME_CACHE", type(S._FRAME_CACHE)())
+        calls = []
+        frame = type(s).frame
+        monkeypatch.setattr(type(s), "frame", lambda self, o, tt, calls=calls, frame=frame:
+                            calls.append(o) or frame(self, o, tt))
+        g0 = s.grid(sc.obstacles, t, 0.0)
+        g1 = s.grid(sc.obstacles, t, 0.004)
+        assert len(calls) == len(sc.obstacles)  # the second margin computed no frame
+        fresh = [frame(s, o, t) for o in sc.obstacles]
+        for i, (xc, yc, th, a_out, b_out) in enumerate(fresh):
+            for got, want in ((g1.xc[i], xc), (g1.yc[i], yc), (g1.theta[i], th),
+                              (g0.half_u[i], a_out), (g1.half_u[i], a_out + 0.004),
+                              (g1.half_v[i], b_out + 0.004), (g1.cos[i], np.cos(th))):
+                assert np.array_equal(got, want)
+        with pytest.raises(ValueError, match="read-only"):
+            g1.xc[0, 0] = 0.0
+        # other times, or another scenario's obstacles (equal but not the same objects)
+        s.grid(sc.obstacles, t + 1e-12, 0.0)
+        s.grid(paper_scenario().obstacles, t, 0.0)
+        assert len(calls) == 3 * len(sc.obstacles)
+        monkeypatch.undo()
+    monkeypatch.setattr(S, "FRAME_CACHE_BYTES", 3 * 7 * 5 * 1001 * 8)
+    monkeypatch.setattr(S, "_FRAME_CACHE", type(S._FRAME_CACHE)())
+    box = SAFE_SETS["box"]
+    for shift in range(5):
+        box.grid(sc.obstacles, t + shift, 0.0)
+    assert len(S._FRAME_CACHE) == 3
+    assert sum(e[3] for e in S._FRAME_CACHE.values()) <= S.FRAME_CACHE_BYTES

@@ -73,6 +73,9 @@ subclass plus one :func:`register_safe_set`.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
+
 import numpy as np
 
 from .checks import check_count, lookup, nonneg, nonneg_number, register
@@ -204,14 +207,9 @@ class SafeSetGrid:
     def __init__(self, safe_set, obstacles, t, margin):
         self.safe_set, self.margin = safe_set, float(margin)
         self.t = t = np.asarray(t, dtype=float)
-        shape = (len(obstacles), t.size)
-        self.xc, self.yc, self.theta, self.half_u, self.half_v = (np.empty(shape)
-                                                                  for _ in range(5))
-        for i, o in enumerate(obstacles):
-            xc, yc, th, a_out, b_out = safe_set.frame(o, t)
-            self.xc[i], self.yc[i], self.theta[i] = xc, yc, th
-            self.half_u[i], self.half_v[i] = a_out + self.margin, b_out + self.margin
-        self.cos, self.sin = np.cos(self.theta), np.sin(self.theta)
+        xc, yc, theta, a_out, b_out, cos, sin = _frames(safe_set, obstacles, t)
+        self.xc, self.yc, self.theta, self.cos, self.sin = xc, yc, theta, cos, sin
+        self.half_u, self.half_v = a_out + self.margin, b_out + self.margin
         self.tables = {}
 
     def body(self, px, py, o, ti):
@@ -223,6 +221,49 @@ class SafeSetGrid:
         """Margin function (positive inside) at body-frame points of obstacles ``o`` at
         ``t[ti]`` (index arrays broadcasting with ``u`` and ``v``)."""
         return self.safe_set.values(self, u, v, o, ti)
+
+
+#: [bytes] the frames :func:`_frames` keeps for reuse (least recently used dropped first)
+FRAME_CACHE_BYTES = 128 * 2**20
+_FRAME_CACHE = OrderedDict()
+_FRAME_LOCK = threading.Lock()
+
+
+def _frames(safe_set, obstacles, t):
+    """Every obstacle's :meth:`SafeSet.frame` at times ``t``, stacked ``(O, T)``: ``xc, yc,
+    theta, half_u, half_v`` before any margin, and ``cos``, ``sin`` of ``theta``.
+
+    A plan builds these for the same times once per margin (the objective at each margin, the
+    sets themselves, the goal's wait), and one frame per obstacle and time costs a box
+    formula with its argument checks: on 200 obstacles, over a second a plan.  So the arrays
+    are kept, read-only, for the same safe set, the same obstacle objects (by identity; an
+    :class:`~ellipse_planner.scenario_model.Obstacle` is frozen) and the same times (bit for
+    bit), up to :data:`FRAME_CACHE_BYTES`.  A reused array holds the bits a new computation
+    would give: nothing else enters a frame.
+    """
+    obstacles = tuple(obstacles)
+    key = (id(safe_set), tuple(map(id, obstacles)), t.size, t.tobytes())
+    with _FRAME_LOCK:
+        hit = _FRAME_CACHE.get(key)
+        if hit is not None and hit[0] is safe_set and all(
+                a is b for a, b in zip(hit[1], obstacles, strict=True)):
+            _FRAME_CACHE.move_to_end(key)
+            return hit[2]
+    shape = (len(obstacles), t.size)
+    xc, yc, theta, a_out, b_out = (np.empty(shape) for _ in range(5))
+    for i, o in enumerate(obstacles):
+        xc[i], yc[i], theta[i], a_out[i], b_out[i] = safe_set.frame(o, t)
+    arrays = (xc, yc, theta, a_out, b_out, np.cos(theta), np.sin(theta))
+    for arr in arrays:
+        arr.setflags(write=False)
+    size = sum(arr.nbytes for arr in arrays)
+    if size <= FRAME_CACHE_BYTES:
+        with _FRAME_LOCK:
+            _FRAME_CACHE[key] = (safe_set, obstacles, arrays, size)
+            total = sum(entry[3] for entry in _FRAME_CACHE.values())
+            while total > FRAME_CACHE_BYTES:
+                total -= _FRAME_CACHE.popitem(last=False)[1][3]
+    return arrays
 
 
 class SafeSet:
