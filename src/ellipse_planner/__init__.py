@@ -8,9 +8,11 @@ The core is the flat set of modules here, in the paper's order: ``geometry`` (§
 ``scenario`` (and ``gallery``, seeded scenarios beyond the paper's), ``paths`` (§2, §4),
 ``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and ``minimizers``, ``planner``,
 ``robustness`` (§4.1), ``uncertainty`` (models of bounds that change with time, not yet read by
-the planner), ``sweep`` (parameter sweeps on any executor), ``cli``; ``checks`` holds
-the argument checks they share.  ``ellipse_planner.studies`` holds what the notebooks compute and
-``ellipse_planner.viz`` every figure, slider panel and table; the core imports neither.
+the planner), ``tracks`` (recorded pedestrians, ETH and UCY) and ``prediction`` (their
+constant-velocity Kalman prediction as obstacles), ``sweep`` (parameter sweeps on any
+executor), ``cli``; ``checks`` holds the argument checks they share.
+``ellipse_planner.studies`` holds what the notebooks compute and ``ellipse_planner.viz`` every
+figure, slider panel and table; the core imports neither.
 """
 
 from . import ga
@@ -45,6 +47,23 @@ from .paths import (
     time_grid,
 )
 from .planner import plan
+from .prediction import (
+    BODY_SEMI_AXES,
+    Calibration,
+    FilterState,
+    NoiseFit,
+    Prediction,
+    PredictionScore,
+    SceneScore,
+    ade_fde,
+    calibration,
+    fit_noise,
+    fit_track,
+    inflated_semi_axes,
+    leave_one_scene_out,
+    predict,
+    predicted_obstacle,
+)
 from .robustness import RobustnessResult, nominal_scenario, robustness, scaled_scenario
 from .safe_sets import (
     SAFE_SETS,
@@ -69,6 +88,7 @@ from .scenario import (
     scenario_to_toml,
 )
 from .sweep import make_tasks, run_sweep, run_task, sweep_executor
+from .tracks import SCENES, Track, TrackError, Tracks, load_tracks
 from .uncertainty import (
     UNCERTAINTY_MODELS,
     Bounded,
@@ -81,30 +101,43 @@ from .uncertainty import (
 
 __all__ = [
     "AreaEstimate",
+    "BODY_SEMI_AXES",
     "BSplinePath",
     "Bounded",
+    "Calibration",
     "Certificate",
     "Conservativeness",
+    "FilterState",
     "GALLERY",
     "Growing",
     "MINIMIZERS",
+    "NoiseFit",
     "Objective",
     "Obstacle",
     "PATH_FAMILIES",
     "PathFamily",
+    "Prediction",
+    "PredictionScore",
     "RobustnessResult",
     "SAFE_SETS",
+    "SCENES",
     "SafeSet",
     "SafeSetGrid",
     "Scenario",
     "ScenarioError",
+    "SceneScore",
     "Sinusoid",
     "SplinePath",
     "Table",
     "Tabulated",
+    "Track",
+    "TrackError",
+    "Tracks",
     "UNCERTAINTY_MODELS",
     "Uncertainty",
+    "ade_fde",
     "bspline_path",
+    "calibration",
     "certify",
     "certify_best",
     "conservativeness",
@@ -112,6 +145,8 @@ __all__ = [
     "ellipse_extent",
     "ellipse_points",
     "ellipse_signed_distance",
+    "fit_noise",
+    "fit_track",
     "ga",
     "gallery_scenario",
     "get_minimizer",
@@ -119,12 +154,17 @@ __all__ = [
     "get_safe_set",
     "get_scenario",
     "in_uncertain_set",
+    "inflated_semi_axes",
+    "leave_one_scene_out",
     "load_scenario",
+    "load_tracks",
     "make_tasks",
     "nominal_scenario",
     "paper_path",
     "paper_scenario",
     "plan",
+    "predict",
+    "predicted_obstacle",
     "register_gallery_scenario",
     "register_minimizer",
     "register_path_family",
