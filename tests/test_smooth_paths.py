@@ -557,3 +557,24 @@ def test_direct_route_is_the_timed_segment_and_plans_the_crossing_straight():
     assert res.certified and not res.fallback
     assert res.seed_routes[0]["route"] == "direct" and res.seed_routes[0]["certified"]
     assert np.hypot(*d) - 1e-9 <= res.path_length < np.hypot(*d) + 1e-4  # OMPL: 1.4142
+
+
+def test_strategy_lattice_is_the_seed_stage_without_a_fallback():
+    # Where a seed route certifies, "lattice" returns what "lattice+refine" returns, bit for
+    # bit; where none can (a goal inside a standing obstacle for the whole horizon), it
+    # reports the failure without running the GA (no generation, no fallback).
+    import dataclasses
+
+    from ellipse_planner import Obstacle, Sinusoid
+
+    fam = bspline_path(SC)
+    a = plan(SC, rng=1, path=fam, v_max=1.5, strategy="lattice")
+    b = plan(SC, rng=1, path=fam, v_max=1.5)
+    assert a.certified and a.strategy == "lattice"
+    assert np.array_equal(a.x, b.x)
+    wall = Obstacle("post", 0.1, 0.1, Sinusoid(1.0), Sinusoid(1.0), Sinusoid(0.0), 0.0, 0.0, 0.0)
+    blocked = dataclasses.replace(SC, obstacles=SC.obstacles + (wall,))
+    res = plan(blocked, rng=1, path=bspline_path(blocked), v_max=1.5, strategy="lattice")
+    assert not res.certified and not res.fallback
+    assert res.nit == 0 and res.fallback_runs == 0
+    assert res.x.shape == a.x.shape and "no certified" in res.message

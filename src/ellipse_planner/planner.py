@@ -119,13 +119,14 @@ def _warm(path, x0, bounds):
     return np.clip(x, lo, hi)
 
 
-def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None):
+def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, unproved=None):
     """The warm start (``x0``, if given: refined and certified, and the answer when it is
     certified), then the direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
     :data:`SEED_ROUTES`, each fitted, refined and certified.
 
     Returns the cheapest certified ``(x, certificate)`` or ``(None, None)``; appends one
-    dict per route to ``tried`` (what was tried and how it ended).  No new route starts
+    dict per route to ``tried`` (what was tried and how it ended), and ``(cost, x)`` of each
+    refined route that did not certify to ``unproved`` (if given).  No new route starts
     after ``deadline`` (a ``time.perf_counter()`` value).
     """
     scenario, v_max = problem.scenario, problem.v_max
@@ -164,6 +165,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None):
                      converged=not any("no convergence" in str(c.message) for c in caught))
         if cert.certified:
             found.append((cost_x, len(found), x, cert, entry))
+        elif unproved is not None:
+            unproved.append((cost_x, x))
 
     if x0 is not None:
         entry = {"route": "warm", "found": True}
@@ -450,7 +453,11 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
           run, as a fallback (``fallback`` in the result, and ``progress`` is told); its best
           few members are refined too;
         - ``"population+refine"``: that fallback alone (the minimizer, its best members
-          refined), with no seed stage.
+          refined), with no seed stage;
+        - ``"lattice"``: the seed stage alone, with no fallback: the result is not certified
+          when every route fails (for a caller with a fall-back of its own, such as the
+          crowd's receding horizon, :mod:`ellipse_planner.crowd`, and the same on every
+          machine, as no time budget decides it).
     seed : {"lattice", None}, deprecated
         The old name of the choice: ``"lattice"`` is the default strategy, ``None`` is
         ``"population+refine"`` for a refinable family (a DeprecationWarning says so).
@@ -610,17 +617,27 @@ def _population(run, margin):
         m *= 2.0
 
 
-def _refine_loop(run, margin, seed_stage):
-    """The smooth strategies: the seed stage (``seed_stage``), then the budgeted minimizer
-    with its best members refined, the margin doubling."""
+def _refine_loop(run, margin, seed_stage, fallback=True):
+    """The smooth strategies: the seed stage (``seed_stage``), then (``fallback``) the
+    budgeted minimizer with its best members refined, the margin doubling."""
     problem = run.problem
     t_start = time.perf_counter()
     chosen = cert = res = None
     m, runs = margin, 0
+    unproved = []
     if seed_stage:
         chosen, cert = _seed_stage(problem, problem.objective, m, run.gen, run.tried,
-                                   t_start + run.budget, run.x0)
-    while chosen is None and runs < run.attempts:
+                                   t_start + run.budget, run.x0, unproved)
+    if chosen is None and not fallback:
+        # no fallback: the cheapest refined route, or the straight segment if none was found
+        path = problem.path
+        if unproved:
+            chosen = min(unproved, key=lambda u: u[0])[1]
+        else:
+            line = np.array([[0.0, *path.start], [path.t_goal, *path.goal]])
+            chosen = fit_to_samples(path, line, problem.scenario.domain)
+        cert = problem.certify(chosen)
+    while fallback and chosen is None and runs < run.attempts:
         left = run.budget - (time.perf_counter() - t_start)
         if runs and left <= 0:
             break
@@ -645,6 +662,7 @@ STRATEGIES = {
     "population": _population,
     "lattice+refine": lambda run, margin: _refine_loop(run, margin, seed_stage=True),
     "population+refine": lambda run, margin: _refine_loop(run, margin, seed_stage=False),
+    "lattice": lambda run, margin: _refine_loop(run, margin, seed_stage=True, fallback=False),
 }
 
 
