@@ -7,16 +7,18 @@ names of the core.
 The core is the flat set of modules here, in the paper's order: ``geometry`` (§3.1),
 ``scenario`` (and ``gallery``, seeded scenarios beyond the paper's), ``paths`` (§2, §4),
 ``safe_sets``, ``objective`` (§4), ``certify``, ``ga`` and ``minimizers``, ``planner``,
-``robustness`` (§4.1), ``uncertainty`` (models of bounds that change with time, not yet read by
-the planner), ``tracks`` (recorded pedestrians, ETH and UCY) and ``prediction`` (their
-constant-velocity Kalman prediction as obstacles), ``sweep`` (parameter sweeps on any
-executor), ``cli``; ``checks`` holds the argument checks they share.
+``robustness`` (§4.1), ``uncertainty`` (models of bounds that change with time), ``tracks``
+(recorded pedestrians, ETH and UCY), ``prediction`` (their constant-velocity Kalman
+prediction as obstacles) and ``crowd`` (the closed loop through a recorded crowd),
+``sweep`` (parameter sweeps on any executor), ``cli``; ``checks`` holds the argument checks
+they share.
 ``ellipse_planner.studies`` holds what the notebooks compute and ``ellipse_planner.viz`` every
 figure, slider panel and table; the core imports neither.
 """
 
 from . import ga
 from .certify import Certificate, certify, certify_best
+from .crowd import CROWD_PLANNERS, CrowdResult, Episode, episodes, simulate_crowd
 from .gallery import GALLERY, gallery_scenario, register_gallery_scenario, scenario_from_spec
 from .geometry import (
     AreaEstimate,
@@ -104,9 +106,12 @@ __all__ = [
     "BODY_SEMI_AXES",
     "BSplinePath",
     "Bounded",
+    "CROWD_PLANNERS",
     "Calibration",
     "Certificate",
     "Conservativeness",
+    "CrowdResult",
+    "Episode",
     "FilterState",
     "GALLERY",
     "Growing",
@@ -145,6 +150,7 @@ __all__ = [
     "ellipse_extent",
     "ellipse_points",
     "ellipse_signed_distance",
+    "episodes",
     "fit_noise",
     "fit_track",
     "ga",
@@ -182,6 +188,7 @@ __all__ = [
     "scenario_from_dict",
     "scenario_from_spec",
     "scenario_to_toml",
+    "simulate_crowd",
     "sweep_executor",
     "time_grid",
     "uncertain_box",

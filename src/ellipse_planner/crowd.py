@@ -1,0 +1,498 @@
+"""Through a real crowd: receding-horizon planning among recorded pedestrians (issue 22).
+
+Beyond the paper.  The paper's obstacles are known for all time up to fixed bounds.  In a
+crowd the robot knows only where people *were*: here it replays a recorded ETH/UCY scene
+(:mod:`ellipse_planner.tracks`), and every ``replan_every`` seconds
+
+1. observes the people tracked at that moment (optionally with Gaussian noise on the
+   positions), and fits each one's constant-velocity Kalman filter to their last
+   :data:`OBSERVED_FRAMES` observations (:func:`~ellipse_planner.prediction.fit_track`, with
+   the noise fitted on the *other* scenes, leave one scene out);
+2. turns each prediction into an obstacle whose bounds grow with the look-ahead
+   (:func:`~ellipse_planner.prediction.predicted_obstacle`: the body ellipse grown by the
+   robot's radius, ``h, k = z sigma_x, z sigma_y``, ``Theta`` from the heading's spread);
+3. plans from where it is, over the next ``horizon`` seconds, to a sub-goal on the way to its
+   goal (:func:`subgoal`), warm-started from the previous plan, and certifies the plan in
+   continuous time against the predicted boxes (:func:`~ellipse_planner.planner.plan`);
+4. executes the plan until the next step.
+
+The people replay as they walked: they do not react to the robot (as in SocNavBench, the
+social-navigation benchmark on the same data).  The robot is a holonomic disc of radius
+``robot_radius`` whose speed is at most ``v_max``; no acceleration limit is modelled, so each
+plan starts from the robot's position (its velocity may change at a replanning step, within
+the speed limit).
+
+The plan of a step is a complete, certified trajectory over the look-ahead: it reaches the
+sub-goal and waits there until the end of the look-ahead, and the wait is checked too.  When
+no plan is certified, the fall-back is, in this order (:data:`FALLBACKS`):
+
+``"previous"``
+    the previous plan, re-fitted onto the new step's family, if that is certified against
+    the *new* prediction;
+``"stop"``
+    stand still where the robot is (no acceleration limit: braking is immediate).  Standing
+    is not certified; a collision while stopped is counted apart from one while moving.
+
+Scores per episode (:class:`CrowdResult`, the keys SocNavBench scores): success (the goal
+within :data:`GOAL_TOLERANCE` before the time limit), collisions with the recorded people
+split into robot moving and robot stopped, the smallest clearance, the time to the goal, the
+path length, planning time per step (median and max) and the share of steps that met the
+``replan_every`` deadline.  Collisions are checked in continuous time on the interpolated
+positions: between two instants ``CHECK_DT`` apart both the robot and the person move on
+straight lines, and the smallest distance of two points moving linearly is computed exactly.
+A person is scored as the disc of radius ``max(body)`` about their recorded position, which
+holds the body ellipse at any heading.
+
+Planning time depends on the machine.  By default a late plan is still used
+(``enforce_deadline=False``), so an episode's trajectory is the same on every machine, and the
+share of steps that met the deadline is reported; with ``enforce_deadline=True`` a plan that
+took longer than ``replan_every`` is discarded and the fall-back applies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+
+import numpy as np
+
+from .checks import check_rng, nonneg_number, positive
+from .paths import bspline_path
+from .planner import plan
+from .prediction import BODY_SEMI_AXES, fit_noise, fit_track, predicted_obstacle
+from .refine import fit_to_samples
+from .scenario_model import Scenario
+from .tracks import DT, SCENES, Tracks, load_tracks
+from .uncertainty import Bounded
+
+__all__ = ["CROWD_PLANNERS", "FALLBACKS", "CrowdResult", "Episode", "episodes",
+           "scene_noise", "simulate_crowd", "subgoal"]
+
+OBSERVED_FRAMES = 8  # observations a filter is fitted to (3.2 s, the ETH/UCY protocol)
+GOAL_TOLERANCE = 0.2  # [m] the goal is reached within this distance
+CHECK_DT = 0.02  # [s] the executed trajectory's spacing for the collision check
+TRAJECTORY_DT = 0.1  # [s] spacing of the trajectory rows an episode reports
+STOPPED_SPEED = 0.05  # [m/s] below this the robot counts as stopped
+FALLBACKS = ("previous", "stop")
+#: The planners of :func:`simulate_crowd`: what each plans against.
+CROWD_PLANNERS = {
+    "ours": "smooth paths certified against the growing predicted boxes",
+    "constant": "the same against constant boxes: the uncertainty of a 1 s look-ahead "
+                "(the paper's model)",
+    "nominal": "the same against the predicted body ellipses with no uncertainty",
+}
+CONSTANT_LOOKAHEAD = 1.0  # [s] the look-ahead whose uncertainty "constant" holds for all time
+SUBGOAL_SPEED = 0.8  # the sub-goal lies this share of v_max * horizon ahead, at most
+PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded by this
+
+
+@dataclasses.dataclass(frozen=True)
+class Episode:
+    """A start and goal across a scene at a busy moment (:func:`episodes`).
+
+    ``t_start`` [s] is on the recording's clock (frame / 25); ``start``, ``goal`` [m].
+    """
+
+    scene: str
+    index: int
+    t_start: float
+    start: tuple
+    goal: tuple
+    time_limit: float
+
+    def to_dict(self):
+        return {"scene": self.scene, "episode": self.index, "t_start": self.t_start,
+                "start": list(self.start), "goal": list(self.goal),
+                "time_limit": self.time_limit}
+
+
+def _tracks(scene):
+    return scene if isinstance(scene, Tracks) else load_tracks(scene)
+
+
+def episodes(scene, n, *, seed=0, distance=(8.0, 14.0), v_max=1.2, clear=1.0,
+             busy_quantile=0.75):
+    """``n`` seeded start/goal pairs across ``scene`` at busy moments, through the main flow.
+
+    A moment is busy when at least the ``busy_quantile`` quantile of the frames' head counts
+    are tracked.  At a busy moment ``t``, the main flow is the principal axis of the people's
+    velocities around ``t``; start and goal lie on a line along it through the people's
+    centroid, ``distance`` [m] apart (drawn uniformly), the robot walking with or against the
+    flow (drawn), and both at least ``clear`` [m] from everyone tracked at ``t``.  The moment
+    leaves the recording's remaining time for ``time_limit = 2 distance / v_max + 10`` s.
+    The same ``(scene, n, seed)`` always gives the same episodes.
+    """
+    tracks = _tracks(scene)
+    n = int(n)
+    if n < 0:
+        raise ValueError(f"n must be >= 0 (got {n})")
+    gen = check_rng(seed)
+    frames = np.unique(tracks.frame)
+    counts = np.bincount(np.searchsorted(frames, tracks.frame), minlength=frames.size)
+    busy = frames[counts >= np.quantile(counts, busy_quantile)] / 25.0
+    t_end = tracks.frame.max() / 25.0
+    lo, hi = tracks.xy.min(axis=0), tracks.xy.max(axis=0)
+    out = []
+    for _ in range(1000 * max(n, 1)):
+        if len(out) == n:
+            break
+        d = float(gen.uniform(*distance))
+        limit = 2.0 * d / v_max + 10.0
+        cand = busy[busy + limit <= t_end]
+        if cand.size == 0:
+            raise ValueError(f"{tracks.name}: no busy moment leaves {limit:.0f} s of recording")
+        t = float(cand[gen.integers(cand.size)])
+        ids, xy = tracks.present(t)
+        # the velocities of the people tracked at t and still at t + DT
+        later = [i for i, pid in enumerate(ids) if tracks[pid].times[-1] >= t + DT]
+        if len(later) < 2:
+            continue
+        vel = np.array([[np.interp(t + DT, tracks[ids[i]].times, tracks[ids[i]].xy[:, a])
+                         for a in (0, 1)] for i in later]) - xy[later]
+        vel /= DT
+        _, v = np.linalg.eigh(vel.T @ vel)
+        axis = v[:, -1] * (1.0 if gen.random() < 0.5 else -1.0)
+        centre = xy.mean(axis=0) + gen.uniform(-1.0, 1.0) * np.array([-axis[1], axis[0]])
+        start, goal = centre - 0.5 * d * axis, centre + 0.5 * d * axis
+        if np.any(start < lo) or np.any(start > hi) or np.any(goal < lo) or np.any(goal > hi):
+            continue
+        if np.min(np.hypot(*(xy - start).T)) < clear or np.min(np.hypot(*(xy - goal).T)) < clear:
+            continue
+        out.append(Episode(tracks.name, len(out), t, tuple(np.round(start, 6).tolist()),
+                           tuple(np.round(goal, 6).tolist()), limit))
+    if len(out) < n:
+        raise ValueError(f"{tracks.name}: found only {len(out)} of {n} episodes")
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def scene_noise(name):
+    """The filter's ``(q, r)`` for a vendored scene: fitted on the other four (leave one
+    scene out, :func:`~ellipse_planner.prediction.fit_noise`); for any other track file,
+    on all five."""
+    others = [load_tracks(s) for s in SCENES if s != name]
+    fit = fit_noise(others)
+    return float(fit.q), float(fit.r)
+
+
+def subgoal(position, goal, reach, blocked=None, n_try=(1.0, 0.75, 0.5, 0.25),
+            angles_deg=(0.0, 25.0, -25.0, 50.0, -50.0)):
+    """The point to plan to: ``reach`` [m] towards ``goal`` (or the goal, if nearer).
+
+    ``blocked(points) -> bool array`` says which candidate points are unusable (inside a
+    predicted set late in the look-ahead); the candidates are tried nearest to the straight
+    way first: the shares ``n_try`` of ``reach`` along the line, then turned by
+    ``angles_deg``.  Returns the first free one, or the first candidate if none is.
+    """
+    p, g = np.asarray(position, dtype=float), np.asarray(goal, dtype=float)
+    d = float(np.hypot(*(g - p)))
+    if d <= reach and (blocked is None or not blocked(g[None])[0]):
+        return g
+    heading = math.atan2(*(g - p)[::-1]) if d > 0 else 0.0
+    cands = []
+    for share in n_try:
+        for ang in angles_deg:
+            r = min(d, reach) * share
+            a = heading + math.radians(ang)
+            cands.append(p + r * np.array([math.cos(a), math.sin(a)]))
+    cands = np.array(cands)
+    if blocked is None:
+        return cands[0]
+    free = ~np.asarray(blocked(cands), dtype=bool)
+    return cands[int(np.argmax(free))] if free.any() else cands[0]
+
+
+@dataclasses.dataclass
+class CrowdResult:
+    """One episode's outcome (:func:`simulate_crowd`); :meth:`to_dict` is the JSON object."""
+
+    episode: Episode
+    planner: str
+    success: bool
+    time_to_goal: float
+    path_length: float
+    min_clearance: float
+    collisions_moving: int
+    collisions_stopped: int
+    plan_seconds: list
+    deadline_met: float
+    fallbacks: dict
+    trajectory: np.ndarray  # (n, 3): t [s], x, y [m] every TRAJECTORY_DT
+    robot_radius: float
+    body_semi_axes: tuple
+    settings: dict
+    plans: list = dataclasses.field(default_factory=list, repr=False)
+
+    @property
+    def plan_seconds_median(self):
+        return float(np.median(self.plan_seconds)) if self.plan_seconds else 0.0
+
+    @property
+    def plan_seconds_max(self):
+        return float(np.max(self.plan_seconds)) if self.plan_seconds else 0.0
+
+    def to_dict(self):
+        return {**self.episode.to_dict(), "planner": self.planner,
+                "success": bool(self.success), "time_to_goal": self.time_to_goal,
+                "path_length": self.path_length, "min_clearance": self.min_clearance,
+                "collisions_moving": int(self.collisions_moving),
+                "collisions_stopped": int(self.collisions_stopped),
+                "plan_seconds_median": self.plan_seconds_median,
+                "plan_seconds_max": self.plan_seconds_max,
+                "deadline_met": self.deadline_met, "cycles": len(self.plan_seconds),
+                "fallbacks": dict(self.fallbacks), "robot_radius": self.robot_radius,
+                "body_semi_axes": list(self.body_semi_axes), **self.settings,
+                "trajectory": np.round(self.trajectory, 4).tolist()}
+
+
+def _predicted(tracks, t_now, *, q, r, z, horizon, robot_radius, body, planner, gen, noise,
+               reach_of, position):
+    """The obstacles of one step: the people tracked at ``t_now`` (within reach), predicted
+    and expressed in the step's local time ``t - t_now``."""
+    obstacles = []
+    for p in tracks.people:
+        if not (p.times[0] <= t_now + 1e-9 and p.times[-1] >= t_now - 1e-9):
+            continue
+        seen = p.times <= t_now + 1e-9
+        times, xy = p.times[seen][-OBSERVED_FRAMES:], p.xy[seen][-OBSERVED_FRAMES:]
+        if noise:
+            xy = xy + gen.normal(0.0, noise, size=xy.shape)
+        if np.hypot(*(xy[-1] - position)) > reach_of:
+            continue
+        state = fit_track(times, xy, t_now, q=q, r=r)
+        # local time t - t_now: the state at its last observation, the look-ahead from now
+        local = state._replace(t=state.t - t_now)
+        o = predicted_obstacle(local, horizon, z=z, t_now=0.0, name=f"person {p.id}",
+                               robot_radius=robot_radius, body=body)
+        if planner == "nominal":
+            o = dataclasses.replace(o, uncertainty=Bounded())
+        elif planner == "constant":
+            h, k, tb = (float(v) for v in o.bounds(min(CONSTANT_LOOKAHEAD, horizon)))
+            o = dataclasses.replace(o, uncertainty=Bounded(h=h, k=k, theta_bound=tb))
+        obstacles.append(o)
+    return tuple(obstacles)
+
+
+def _min_distance(p0, p1, q0, q1):
+    """Smallest distance over ``s`` in [0, 1] between ``p0 + s (p1 - p0)`` and ``q0 + s (q1 -
+    q0)`` (arrays ``(..., 2)``), exactly."""
+    d0, dd = p0 - q0, (p1 - p0) - (q1 - q0)
+    a = np.sum(dd * dd, axis=-1)
+    b = np.sum(d0 * dd, axis=-1)
+    s = np.clip(np.where(a > 0, -b / np.where(a > 0, a, 1.0), 0.0), 0.0, 1.0)
+    return np.hypot(*np.moveaxis(d0 + s[..., None] * dd, -1, 0))
+
+
+def _score(tracks, traj, radius, stopped):
+    """Smallest clearance and collision counts (moving, stopped) of the executed trajectory
+    ``traj`` ``(n, 3)`` against the recorded people, in continuous time (module docstring)."""
+    t = traj[:, 0]
+    clearance = np.inf
+    moving_hits = stopped_hits = 0
+    for p in tracks.people:
+        lo, hi = max(t[0], p.times[0]), min(t[-1], p.times[-1])
+        if hi <= lo:
+            continue
+        # the instants where either moves on a new straight line
+        ts = np.unique(np.concatenate([t[(t >= lo) & (t <= hi)], p.times[(p.times >= lo)
+                                                                          & (p.times <= hi)],
+                                       [lo, hi]]))
+        rob = np.stack([np.interp(ts, t, traj[:, 1]), np.interp(ts, t, traj[:, 2])], axis=-1)
+        per = np.stack([np.interp(ts, p.times, p.xy[:, 0]),
+                        np.interp(ts, p.times, p.xy[:, 1])], axis=-1)
+        dist = _min_distance(rob[:-1], rob[1:], per[:-1], per[1:]) - radius
+        clearance = min(clearance, float(dist.min()))
+        hit = dist < 0
+        starts = np.flatnonzero(hit & ~np.r_[False, hit[:-1]])  # contact events
+        if starts.size:
+            still = np.interp(0.5 * (ts[starts] + ts[starts + 1]), t, stopped) > 0.5
+            stopped_hits += int(still.sum())
+            moving_hits += int((~still).sum())
+    return clearance, moving_hits, stopped_hits
+
+
+def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=4.8,
+                   v_max=1.2, robot_radius=0.3, z=2.0, body=BODY_SEMI_AXES,
+                   observation_noise=0.0, enforce_deadline=False, rng=0, noise=None,
+                   order=4, control_points=7, progress=None):
+    """Run one closed-loop episode through a recorded crowd (module docstring).
+
+    Parameters
+    ----------
+    scene : str or Tracks
+        A vendored scene's name (:data:`~ellipse_planner.tracks.SCENES`), a track file, or
+        loaded :class:`~ellipse_planner.tracks.Tracks`.
+    episode : Episode or int
+        An :class:`Episode`, or its index among ``episodes(scene, index + 1)``.
+    planner : str
+        A key of :data:`CROWD_PLANNERS`.
+    replan_every : float
+        [s] > 0, the replanning period (and the planning deadline).
+    horizon : float
+        [s] > 0, the look-ahead each plan covers.
+    v_max : float
+        [m/s] > 0, the robot's speed limit.
+    robot_radius : float
+        [m] >= 0.
+    z : float
+        > 0, the predicted boxes' half-widths in standard deviations.
+    observation_noise : float
+        [m] >= 0, the standard deviation of noise added to each observed position.
+    noise : (q, r), optional
+        The filter's noise (default :func:`scene_noise`, leave one scene out).
+    progress : callable, optional
+        ``progress(message)`` once a step.
+
+    Returns
+    -------
+    CrowdResult
+    """
+    tracks = _tracks(scene)
+    if isinstance(episode, (int, np.integer)) and not isinstance(episode, bool):
+        if episode < 0:
+            raise ValueError(f"episode must be >= 0 (got {episode})")
+        episode = episodes(tracks, int(episode) + 1)[int(episode)]
+    if not isinstance(episode, Episode):
+        raise TypeError(f"episode must be an Episode or an index (got {type(episode).__name__})")
+    if planner not in CROWD_PLANNERS:
+        raise ValueError(f"planner must be one of {tuple(CROWD_PLANNERS)} (got {planner!r})")
+    replan_every, horizon = positive("replan_every", replan_every), positive("horizon", horizon)
+    v_max, z = positive("v_max", v_max), positive("z", z)
+    robot_radius = nonneg_number("robot_radius", robot_radius)
+    observation_noise = nonneg_number("observation_noise", observation_noise)
+    if replan_every > horizon:
+        raise ValueError(f"replan_every ({replan_every:g} s) must not exceed the horizon "
+                         f"({horizon:g} s)")
+    gen = check_rng(rng)
+    q, r = noise if noise is not None else scene_noise(
+        tracks.name if tracks.name in SCENES else "")
+    goal = np.asarray(episode.goal, dtype=float)
+    pos = np.asarray(episode.start, dtype=float)
+    t_now, t_stop = episode.t_start, episode.t_start + episode.time_limit
+    reach = SUBGOAL_SPEED * v_max * horizon
+    executed = [(t_now, *pos)]
+    stopped_flags = []
+    seconds, fallbacks, plans = [], {"previous": 0, "stop": 0}, []
+    previous = None  # (absolute start time, family, x) of the plan being executed
+    arrived = None
+    step = 0
+    while t_now < t_stop - 1e-9:
+        if np.hypot(*(goal - pos)) <= GOAL_TOLERANCE:
+            arrived = t_now
+            break
+        obstacles = _predicted(tracks, t_now, q=q, r=r, z=z, horizon=horizon,
+                               robot_radius=robot_radius, body=body, planner=planner,
+                               gen=gen, noise=observation_noise,
+                               reach_of=(v_max + 2.5) * horizon + 2.0, position=pos)
+        sub = subgoal(pos, goal, reach, _blocked(obstacles, horizon))
+        lo = np.minimum(pos, sub) - PLAN_MARGIN
+        hi = np.maximum(pos, sub) + PLAN_MARGIN
+        sc = Scenario(obstacles, domain=(lo[0], hi[0], lo[1], hi[1]), start=tuple(pos),
+                      goal=tuple(sub), horizon=horizon)
+        family = bspline_path(sc, order=order, control_points=control_points)
+        x_warm = _refit(previous, t_now, family, sc) if previous is not None else None
+        t0 = time.perf_counter()
+        chosen, how = None, "plan"
+        try:
+            res = plan(sc, rng=gen, path=family, v_max=v_max, cost="length", x0=x_warm,
+                       strategy="lattice")
+            ok = bool(res.certified)
+            route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
+        except ValueError as err:  # e.g. the sub-goal out of reach at v_max: no plan
+            res, ok, route = None, False, None
+            how = f"no plan: {err}"
+        spent = time.perf_counter() - t0
+        seconds.append(spent)
+        late = enforce_deadline and spent > replan_every
+        if ok and not late:
+            chosen = (family, np.asarray(res.x, dtype=float))
+        elif x_warm is not None and _certified(sc, family, x_warm, v_max):
+            chosen, how = (family, x_warm), "previous"
+            fallbacks["previous"] += 1
+        else:
+            how = "stop"
+            fallbacks["stop"] += 1
+        plans.append({"t": t_now, "subgoal": sub.tolist(), "how": how, "route": route,
+                      "seconds": spent, "obstacles": len(obstacles)})
+        t_next = min(t_now + replan_every, t_stop)
+        ts = np.arange(1, max(1, round((t_next - t_now) / CHECK_DT)) + 1) * CHECK_DT
+        ts = np.minimum(ts, t_next - t_now)
+        if chosen is None:
+            rows = np.column_stack([t_now + ts, np.repeat(pos[None], ts.size, axis=0)])
+            previous = None
+            stopped_flags.extend([1.0] * ts.size)
+        else:
+            fam, x = chosen
+            xy = fam.positions(x[None], ts)[0]
+            rows = np.column_stack([t_now + ts, xy])
+            speed = np.hypot(*np.diff(np.vstack([pos, xy]), axis=0).T) / CHECK_DT
+            stopped_flags.extend((speed < STOPPED_SPEED).astype(float).tolist())
+            previous = (t_now, fam, x)
+        executed.extend(map(tuple, rows))
+        pos = rows[-1, 1:].copy()
+        t_now = float(rows[-1, 0])
+        step += 1
+        if progress is not None:
+            progress(f"step {step}: t = {t_now - episode.t_start:.1f} s, {how}, "
+                     f"{spent:.2f} s, {np.hypot(*(goal - pos)):.1f} m to go")
+    if arrived is None and np.hypot(*(goal - pos)) <= GOAL_TOLERANCE:
+        arrived = t_now
+    traj = np.array(executed)
+    stopped = np.r_[stopped_flags[:1] or [1.0], stopped_flags]
+    clearance, hits_moving, hits_stopped = _score(tracks, traj, robot_radius, stopped)
+    keep = np.r_[0, np.flatnonzero(np.isclose(np.mod(traj[1:, 0] - traj[0, 0] + 1e-9,
+                                                     TRAJECTORY_DT), 0.0, atol=2e-9)) + 1]
+    met = float(np.mean(np.asarray(seconds) <= replan_every)) if seconds else 1.0
+    return CrowdResult(
+        episode=episode, planner=planner, success=arrived is not None,
+        time_to_goal=(arrived - episode.t_start) if arrived is not None else float("nan"),
+        path_length=float(np.sum(np.hypot(*np.diff(traj[:, 1:], axis=0).T))),
+        min_clearance=clearance, collisions_moving=hits_moving,
+        collisions_stopped=hits_stopped, plan_seconds=seconds, deadline_met=met,
+        fallbacks=fallbacks, trajectory=traj[keep], robot_radius=robot_radius,
+        body_semi_axes=tuple(body), plans=plans,
+        settings={"replan_every": replan_every, "horizon": horizon, "v_max": v_max, "z": z,
+                  "observation_noise": observation_noise,
+                  "enforce_deadline": bool(enforce_deadline)})
+
+
+def _blocked(obstacles, horizon):
+    """``blocked(points)``: inside a predicted set (the box) in the look-ahead's second half,
+    for :func:`subgoal`."""
+    from .safe_sets import safe_set_value
+
+    ts = np.linspace(0.5 * horizon, horizon, 9)
+
+    def blocked(points):
+        points = np.asarray(points, dtype=float)
+        out = np.zeros(points.shape[0], dtype=bool)
+        for o in obstacles:
+            v = safe_set_value(o, points[:, None, 0], points[:, None, 1], ts, margin=0.05)
+            out |= np.any(v > 0, axis=1)
+        return out
+
+    return blocked
+
+
+def _refit(previous, t_now, family, sc):
+    """The previous plan from ``t_now`` on, fitted onto this step's family (its samples over
+    the look-ahead, the robot waiting at the previous sub-goal once it is there)."""
+    t_prev, fam, x = previous
+    tau = np.linspace(0.0, sc.horizon, 97)
+    xy = fam.positions(x[None], tau + (t_now - t_prev))[0]
+    xy[0] = sc.start
+    # the fit must end at this family's goal: blend the tail onto it
+    T = float(fam.arrival_time(x[None])[0]) - (t_now - t_prev)
+    T = min(max(T, 0.25 * sc.horizon), sc.horizon)
+    rows = np.column_stack([tau, xy])
+    rows = rows[tau <= T]
+    rows = np.vstack([rows, [T, *sc.goal]])
+    return fit_to_samples(family, rows, sc.domain)
+
+
+def _certified(sc, family, x, v_max):
+    from .certify import certify
+
+    return bool(certify(sc, x, path=family, v_max=v_max).certified)

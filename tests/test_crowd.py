@@ -1,0 +1,120 @@
+"""The closed loop through a recorded crowd (issue 22, items 3-4): episodes, the continuous-time
+collision score, the receding-horizon loop and its fall-backs."""
+
+import numpy as np
+import pytest
+
+from ellipse_planner import crowd
+from ellipse_planner.crowd import Episode, episodes, simulate_crowd
+from ellipse_planner.tracks import Tracks, load_tracks
+
+
+def _walkers():
+    """Two people crossing a 6 m corridor at x = 3 m and x = 4.5 m, 0.4 s frames (t = frame
+    / 25), walking up at 1 m/s, and one standing at (1.5, 2.0)."""
+    frames = np.arange(0, 40 * 10, 10)
+    t = frames / 25.0
+    rows = []
+    for pid, x0, y0 in ((1, 3.0, -3.0), (2, 4.5, -5.0)):
+        for f, tt in zip(frames, t, strict=True):
+            rows.append((f, pid, x0, y0 + 1.0 * tt))
+    for f in frames:
+        rows.append((f, 3, 1.5, 2.0))
+    f, pid, x, y = np.array(rows).T
+    return Tracks("walkers", "", f.astype(int), pid.astype(int), np.column_stack([x, y]))
+
+
+def test_min_distance_is_exact_against_brute_force():
+    gen = np.random.default_rng(0)
+    p0, p1, q0, q1 = gen.normal(size=(4, 200, 2))
+    s = np.linspace(0.0, 1.0, 20001)[:, None, None]
+    brute = np.min(np.hypot(*np.moveaxis((p0 + s * (p1 - p0)) - (q0 + s * (q1 - q0)), -1, 0)),
+                   axis=0)
+    got = crowd._min_distance(p0, p1, q0, q1)
+    assert np.all(got <= brute + 1e-12) and np.allclose(got, brute, atol=1e-7)
+
+
+def test_collisions_are_found_between_frames_and_split_moving_from_stopped():
+    tracks = _walkers()
+    # The robot crosses person 1's line at x = 3 m when person 1 is at y = 0.2 m (t = 3.2 s):
+    # a sample every 0.8 s of the robot would see 0.5 m and more, the exact check a contact.
+    t = np.array([2.0, 4.4])
+    traj = np.column_stack([t, [3.0 - 1.2 * 1.2, 3.0 + 1.2 * 1.2], [0.2, 0.2]])
+    clearance, moving, stopped = crowd._score(tracks, traj, 0.3, np.zeros(2))
+    assert moving == 1 and stopped == 0 and clearance < -0.29
+    # standing on person 2's line: they walk into the robot
+    traj = np.array([[0.0, 4.5, 0.0], [10.0, 4.5, 0.0]])
+    clearance, moving, stopped = crowd._score(tracks, traj, 0.3, np.ones(2))
+    assert (moving, stopped) == (0, 1)
+    # far away from everyone: no contact, the clearance is the distance minus the radius
+    traj = np.array([[0.0, 10.0, 2.0], [10.0, 10.0, 2.0]])
+    clearance, moving, stopped = crowd._score(tracks, traj, 0.3, np.ones(2))
+    assert (moving, stopped) == (0, 0)
+    assert clearance == pytest.approx(10.0 - 4.5 - 0.3)
+
+
+def test_episodes_are_seeded_and_keep_their_promises():
+    tracks = load_tracks("zara01")
+    eps = episodes(tracks, 5, seed=3)
+    assert [e.to_dict() for e in eps] == [e.to_dict() for e in episodes("zara01", 5, seed=3)]
+    assert [e.to_dict() for e in eps] != [e.to_dict() for e in episodes(tracks, 5, seed=4)]
+    t_end = tracks.frame.max() / 25.0
+    for e in eps:
+        d = np.hypot(*np.subtract(e.goal, e.start))
+        assert 8.0 <= d <= 14.0 + 1e-5
+        assert e.t_start + e.time_limit <= t_end
+        _, xy = tracks.present(e.t_start)
+        for p in (e.start, e.goal):
+            assert np.min(np.hypot(*(xy - p).T)) >= 1.0
+    with pytest.raises(ValueError, match="n must be >= 0"):
+        episodes(tracks, -1)
+
+
+def _episode(goal=(6.0, 0.0), t_start=0.0, limit=12.0):
+    return Episode("walkers", 0, t_start, (0.0, 0.0), goal, limit)
+
+
+def test_the_loop_reaches_the_goal_past_crossing_people_without_contact():
+    tracks = _walkers()
+    res = simulate_crowd(tracks, _episode(), "ours", horizon=3.2, noise=(0.06, 1e-4),
+                         rng=0)
+    assert res.success and res.collisions_moving == 0
+    assert res.min_clearance > 0
+    d = res.to_dict()
+    for key in ("robot_radius", "body_semi_axes", "trajectory", "success",
+                "collisions_moving", "collisions_stopped", "plan_seconds_median",
+                "deadline_met"):
+        assert key in d
+    traj = np.array(d["trajectory"])
+    assert traj[0].tolist() == [0.0, 0.0, 0.0]
+    assert np.allclose(np.diff(traj[:, 0]), 0.1)
+    assert np.hypot(*(traj[-1, 1:] - [6.0, 0.0])) <= crowd.GOAL_TOLERANCE
+    speed = np.hypot(*np.diff(res.trajectory[:, 1:], axis=0).T) / 0.1
+    assert speed.max() <= 1.2 + 1e-6
+    assert res.path_length >= 6.0 - crowd.GOAL_TOLERANCE
+    # the same episode, the same trajectory: no wall-clock decision in the default loop
+    again = simulate_crowd(tracks, _episode(), "ours", horizon=3.2, noise=(0.06, 1e-4),
+                           rng=0)
+    assert np.array_equal(again.trajectory, res.trajectory)
+
+
+def test_a_goal_inside_a_standing_person_is_never_reached_and_the_robot_stops():
+    tracks = _walkers()
+    res = simulate_crowd(tracks, _episode(goal=(1.5, 2.0), limit=4.0), "ours", horizon=2.4,
+                         noise=(0.06, 1e-4))
+    assert not res.success and np.isnan(res.time_to_goal)
+    assert res.collisions_moving == 0
+    assert res.fallbacks["stop"] + res.fallbacks["previous"] > 0
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"planner": "rrt"}, "planner must be one of"),
+    ({"horizon": 0.0}, "horizon"),
+    ({"robot_radius": -0.1}, "robot_radius"),
+    ({"replan_every": 5.0, "horizon": 2.0}, "must not exceed the horizon"),
+    ({"episode": -1}, "episode must be >= 0"),
+])
+def test_bad_arguments_say_what_is_wrong(kwargs, message):
+    args = {"episode": _episode(), "noise": (0.06, 1e-4), **kwargs}
+    with pytest.raises(ValueError, match=message):
+        simulate_crowd(_walkers(), **args)
