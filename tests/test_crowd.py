@@ -118,3 +118,34 @@ def test_bad_arguments_say_what_is_wrong(kwargs, message):
     args = {"episode": _episode(), "noise": (0.06, 1e-4), **kwargs}
     with pytest.raises(ValueError, match=message):
         simulate_crowd(_walkers(), **args)
+
+
+class _Straight(crowd.CrowdPlanner):
+    """A planner that ignores everyone: straight at the goal at ``speed``."""
+
+    name, uncertainty = "straight", "nominal"
+
+    def __init__(self, speed=1.2):
+        self.speed = speed
+
+    def step(self, step):
+        d = step.goal - step.position
+        dist = float(np.hypot(*d))
+        u = d / dist if dist > 0 else d
+        return crowd.Motion(lambda tau: step.position + np.minimum(self.speed * tau, dist)[:, None]
+                            * u, "straight", False)
+
+
+def test_a_registered_planner_runs_in_the_loop_and_is_scored(monkeypatch):
+    monkeypatch.setitem(crowd.CROWD_PLANNERS, "straight", _Straight)
+    # straight along y = 0.2 from x = 0 at t = 0.6 s, 1.2 m/s: at x = 3 m at t = 3.1 s,
+    # where person 1 is at y = 0.1 m: a contact, while moving.
+    ep = Episode("walkers", 0, 0.6, (0.0, 0.2), (6.0, 0.2), 10.0)
+    res = simulate_crowd(_walkers(), ep, "straight", noise=(0.06, 1e-4))
+    assert res.success and res.collisions_moving == 1 and res.min_clearance < 0
+    assert res.fallbacks == {"previous": 0, "stop": 0}
+    with pytest.raises(ValueError, match="already registered"):
+        crowd.register_crowd_planner("ours", _Straight)
+    monkeypatch.setitem(crowd.CROWD_PLANNERS, "fast", lambda: _Straight(speed=2.0))
+    with pytest.raises(RuntimeError, match="above v_max"):
+        simulate_crowd(_walkers(), ep, "fast", noise=(0.06, 1e-4))

@@ -58,7 +58,7 @@ import time
 
 import numpy as np
 
-from .checks import check_rng, nonneg_number, positive
+from .checks import check_rng, nonneg_number, positive, register
 from .paths import bspline_path
 from .planner import plan
 from .prediction import BODY_SEMI_AXES, fit_noise, fit_track, predicted_obstacle
@@ -67,8 +67,9 @@ from .scenario_model import Scenario
 from .tracks import DT, SCENES, Tracks, load_tracks
 from .uncertainty import Bounded
 
-__all__ = ["CROWD_PLANNERS", "FALLBACKS", "CrowdResult", "Episode", "episodes",
-           "scene_noise", "simulate_crowd", "subgoal"]
+__all__ = ["CROWD_PLANNERS", "FALLBACKS", "CrowdPlanner", "CrowdResult", "Episode", "Motion",
+           "SmoothPlanner", "Step", "episodes", "register_crowd_planner", "scene_noise",
+           "simulate_crowd", "subgoal"]
 
 OBSERVED_FRAMES = 8  # observations a filter is fitted to (3.2 s, the ETH/UCY protocol)
 GOAL_TOLERANCE = 0.2  # [m] the goal is reached within this distance
@@ -76,16 +77,125 @@ CHECK_DT = 0.02  # [s] the executed trajectory's spacing for the collision check
 TRAJECTORY_DT = 0.1  # [s] spacing of the trajectory rows an episode reports
 STOPPED_SPEED = 0.05  # [m/s] below this the robot counts as stopped
 FALLBACKS = ("previous", "stop")
-#: The planners of :func:`simulate_crowd`: what each plans against.
-CROWD_PLANNERS = {
-    "ours": "smooth paths certified against the growing predicted boxes",
-    "constant": "the same against constant boxes: the uncertainty of a 1 s look-ahead "
-                "(the paper's model)",
-    "nominal": "the same against the predicted body ellipses with no uncertainty",
-}
+#: The planners of :func:`simulate_crowd` by name: ``name -> factory() -> CrowdPlanner``
+#: (:func:`register_crowd_planner`).
+CROWD_PLANNERS = {}
 CONSTANT_LOOKAHEAD = 1.0  # [s] the look-ahead whose uncertainty "constant" holds for all time
 SUBGOAL_SPEED = 0.8  # the sub-goal lies this share of v_max * horizon ahead, at most
 PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded by this
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """What a crowd planner is given at one step of :func:`simulate_crowd`.
+
+    ``t_now`` [s] is on the recording's clock; every time a planner deals in is local,
+    ``tau = t - t_now``.  ``people`` are the ids, observed positions ``(m, 2)`` [m] and the
+    filters' velocities ``(m, 2)`` [m/s] of everyone tracked now; ``obstacles`` their
+    predictions over ``[0, horizon]`` (local time) as the planner asked for them
+    (:attr:`CrowdPlanner.uncertainty`), and ``scenario`` the step's planning problem: those
+    obstacles, from the robot's position to the sub-goal, horizon ``horizon``.
+    """
+
+    t_now: float
+    position: np.ndarray
+    velocity: np.ndarray
+    goal: np.ndarray
+    people: tuple
+    obstacles: tuple
+    scenario: Scenario
+    v_max: float
+    horizon: float
+    replan_every: float
+    robot_radius: float
+    gen: np.random.Generator
+
+
+@dataclasses.dataclass(frozen=True)
+class Motion:
+    """A planner's answer: ``positions(tau) -> (n, 2)`` [m] at local times ``tau`` [s] in
+    ``[0, replan_every]`` (starting at the robot's position), ``how`` (a short label: the
+    plan, or which fall-back), and ``certified`` (proved clear of the predicted sets on the
+    whole look-ahead)."""
+
+    positions: object
+    how: str
+    certified: bool
+
+
+class CrowdPlanner:
+    """Interface of a planner for :func:`simulate_crowd`: one instance per episode.
+
+    ``uncertainty`` says which predicted obstacles it is given: ``"growing"`` (the filter's
+    bounds at each look-ahead), ``"constant"`` (those of a :data:`CONSTANT_LOOKAHEAD` look-
+    ahead, held), or ``"nominal"`` (none).  :meth:`step` returns the :class:`Motion` to
+    execute until the next step; ``None`` means stop where the robot is.
+    """
+
+    name = None
+    summary = ""
+    uncertainty = "growing"
+
+    def step(self, step):
+        raise NotImplementedError
+
+
+def register_crowd_planner(name, factory):
+    """Add ``factory() -> CrowdPlanner`` to :data:`CROWD_PLANNERS` (a taken name is a
+    ValueError, as in every registry of the package)."""
+    if not callable(factory):
+        raise TypeError(f"factory must be callable (got {factory!r})")
+    return register(CROWD_PLANNERS, name, factory, "crowd planner")
+
+
+class SmoothPlanner(CrowdPlanner):
+    """Ours: the smooth family (:func:`~ellipse_planner.paths.bspline_path`) planned by the
+    seed stage alone (strategy ``"lattice"``, no GA: the loop has its own fall-backs),
+    warm-started from the previous plan re-fitted onto the step's family, certified against
+    the predicted sets over the look-ahead; else the previous plan re-fitted, if *it* is
+    certified against the new prediction; else stop (module docstring)."""
+
+    name = "ours"
+    summary = "smooth paths certified against the growing predicted boxes"
+
+    def __init__(self, uncertainty="growing", order=4, control_points=7):
+        self.uncertainty, self.order, self.control_points = uncertainty, order, control_points
+        self.previous = None  # (t_now, family, x) of the plan being executed
+        self.last = {}
+
+    def step(self, step):
+        sc = step.scenario
+        family = bspline_path(sc, order=self.order, control_points=self.control_points)
+        x_warm = (_refit(self.previous, step.t_now, family, sc)
+                  if self.previous is not None else None)
+        route = None
+        try:
+            res = plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length",
+                       x0=x_warm, strategy="lattice")
+            ok = bool(res.certified)
+            route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
+        except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan
+            res, ok = None, False
+        self.last = {"route": route}
+        if ok:
+            x, how = np.asarray(res.x, dtype=float), "plan"
+        elif x_warm is not None and _certified(sc, family, x_warm, step.v_max):
+            x, how = x_warm, "previous"
+        else:
+            self.previous = None
+            return None
+        self.previous = (step.t_now, family, x)
+        return Motion(lambda tau, f=family, x=x: f.positions(x[None], tau)[0], how, True)
+
+
+for _name, _unc, _summary in (
+        ("ours", "growing", SmoothPlanner.summary),
+        ("constant", "constant", "the same against constant boxes: the uncertainty of a 1 s "
+                                 "look-ahead, held (the paper's model)"),
+        ("nominal", "nominal", "the same against the predicted body ellipses, with no "
+                               "uncertainty")):
+    register_crowd_planner(_name, functools.partial(SmoothPlanner, _unc))
+    CROWD_PLANNERS[_name].summary = _summary
 
 
 @dataclasses.dataclass(frozen=True)
@@ -247,11 +357,12 @@ class CrowdResult:
                 "trajectory": np.round(self.trajectory, 4).tolist()}
 
 
-def _predicted(tracks, t_now, *, q, r, z, horizon, robot_radius, body, planner, gen, noise,
-               reach_of, position):
-    """The obstacles of one step: the people tracked at ``t_now`` (within reach), predicted
-    and expressed in the step's local time ``t - t_now``."""
-    obstacles = []
+def _predicted(tracks, t_now, *, q, r, z, horizon, robot_radius, body, uncertainty, gen,
+               noise, reach_of, position):
+    """The people of one step: ``(ids, xy, velocities)`` as observed now, and the obstacles
+    of those within ``reach_of`` [m], predicted and expressed in the step's local time
+    ``t - t_now``, with the bounds ``uncertainty`` asks for (:class:`CrowdPlanner`)."""
+    obstacles, ids, seen_xy, vel = [], [], [], []
     for p in tracks.people:
         if not (p.times[0] <= t_now + 1e-9 and p.times[-1] >= t_now - 1e-9):
             continue
@@ -259,20 +370,25 @@ def _predicted(tracks, t_now, *, q, r, z, horizon, robot_radius, body, planner, 
         times, xy = p.times[seen][-OBSERVED_FRAMES:], p.xy[seen][-OBSERVED_FRAMES:]
         if noise:
             xy = xy + gen.normal(0.0, noise, size=xy.shape)
+        state = fit_track(times, xy, t_now, q=q, r=r)
+        ids.append(p.id)
+        seen_xy.append(xy[-1])
+        vel.append(np.asarray(state.mean, dtype=float)[2:])
         if np.hypot(*(xy[-1] - position)) > reach_of:
             continue
-        state = fit_track(times, xy, t_now, q=q, r=r)
         # local time t - t_now: the state at its last observation, the look-ahead from now
         local = state._replace(t=state.t - t_now)
         o = predicted_obstacle(local, horizon, z=z, t_now=0.0, name=f"person {p.id}",
                                robot_radius=robot_radius, body=body)
-        if planner == "nominal":
+        if uncertainty == "nominal":
             o = dataclasses.replace(o, uncertainty=Bounded())
-        elif planner == "constant":
+        elif uncertainty == "constant":
             h, k, tb = (float(v) for v in o.bounds(min(CONSTANT_LOOKAHEAD, horizon)))
             o = dataclasses.replace(o, uncertainty=Bounded(h=h, k=k, theta_bound=tb))
         obstacles.append(o)
-    return tuple(obstacles)
+    people = (np.array(ids, dtype=np.int64), np.array(seen_xy, dtype=float).reshape(-1, 2),
+              np.array(vel, dtype=float).reshape(-1, 2))
+    return people, tuple(obstacles)
 
 
 def _min_distance(p0, p1, q0, q1):
@@ -316,7 +432,7 @@ def _score(tracks, traj, radius, stopped):
 def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=4.8,
                    v_max=1.2, robot_radius=0.3, z=2.0, body=BODY_SEMI_AXES,
                    observation_noise=0.0, enforce_deadline=False, rng=0, noise=None,
-                   order=4, control_points=7, progress=None):
+                   progress=None):
     """Run one closed-loop episode through a recorded crowd (module docstring).
 
     Parameters
@@ -327,7 +443,8 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
     episode : Episode or int
         An :class:`Episode`, or its index among ``episodes(scene, index + 1)``.
     planner : str
-        A key of :data:`CROWD_PLANNERS`.
+        A key of :data:`CROWD_PLANNERS` (``"ours"``, ``"constant"``, ``"nominal"``, and the
+        peers registered by :mod:`ellipse_planner.crowd_peers`).
     replan_every : float
         [s] > 0, the replanning period (and the planning deadline).
     horizon : float
@@ -375,67 +492,57 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
     executed = [(t_now, *pos)]
     stopped_flags = []
     seconds, fallbacks, plans = [], {"previous": 0, "stop": 0}, []
-    previous = None  # (absolute start time, family, x) of the plan being executed
+    agent = CROWD_PLANNERS[planner]()
+    vel = np.zeros(2)
     arrived = None
-    step = 0
+    n_step = 0
     while t_now < t_stop - 1e-9:
         if np.hypot(*(goal - pos)) <= GOAL_TOLERANCE:
             arrived = t_now
             break
-        obstacles = _predicted(tracks, t_now, q=q, r=r, z=z, horizon=horizon,
-                               robot_radius=robot_radius, body=body, planner=planner,
-                               gen=gen, noise=observation_noise,
-                               reach_of=(v_max + 2.5) * horizon + 2.0, position=pos)
+        people, obstacles = _predicted(
+            tracks, t_now, q=q, r=r, z=z, horizon=horizon, robot_radius=robot_radius,
+            body=body, uncertainty=agent.uncertainty, gen=gen, noise=observation_noise,
+            reach_of=(v_max + 2.5) * horizon + 2.0, position=pos)
         sub = subgoal(pos, goal, reach, _blocked(obstacles, horizon))
         lo = np.minimum(pos, sub) - PLAN_MARGIN
         hi = np.maximum(pos, sub) + PLAN_MARGIN
         sc = Scenario(obstacles, domain=(lo[0], hi[0], lo[1], hi[1]), start=tuple(pos),
                       goal=tuple(sub), horizon=horizon)
-        family = bspline_path(sc, order=order, control_points=control_points)
-        x_warm = _refit(previous, t_now, family, sc) if previous is not None else None
+        step = Step(t_now, pos.copy(), vel.copy(), goal, people, obstacles, sc, v_max, horizon,
+                    replan_every, robot_radius, gen)
         t0 = time.perf_counter()
-        chosen, how = None, "plan"
-        try:
-            res = plan(sc, rng=gen, path=family, v_max=v_max, cost="length", x0=x_warm,
-                       strategy="lattice")
-            ok = bool(res.certified)
-            route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
-        except ValueError as err:  # e.g. the sub-goal out of reach at v_max: no plan
-            res, ok, route = None, False, None
-            how = f"no plan: {err}"
+        motion = agent.step(step)
         spent = time.perf_counter() - t0
         seconds.append(spent)
-        late = enforce_deadline and spent > replan_every
-        if ok and not late:
-            chosen = (family, np.asarray(res.x, dtype=float))
-        elif x_warm is not None and _certified(sc, family, x_warm, v_max):
-            chosen, how = (family, x_warm), "previous"
-            fallbacks["previous"] += 1
-        else:
-            how = "stop"
-            fallbacks["stop"] += 1
-        plans.append({"t": t_now, "subgoal": sub.tolist(), "how": how, "route": route,
-                      "seconds": spent, "obstacles": len(obstacles)})
+        if motion is not None and enforce_deadline and spent > replan_every:
+            motion = None  # too late: stand still (the deadline is enforced)
+        how = "stop" if motion is None else motion.how
+        if how in fallbacks:
+            fallbacks[how] += 1
+        plans.append({"t": t_now, "subgoal": sub.tolist(), "how": how, "seconds": spent,
+                      "obstacles": len(obstacles), **getattr(agent, "last", {})})
         t_next = min(t_now + replan_every, t_stop)
         ts = np.arange(1, max(1, round((t_next - t_now) / CHECK_DT)) + 1) * CHECK_DT
         ts = np.minimum(ts, t_next - t_now)
-        if chosen is None:
-            rows = np.column_stack([t_now + ts, np.repeat(pos[None], ts.size, axis=0)])
-            previous = None
-            stopped_flags.extend([1.0] * ts.size)
+        if motion is None:
+            xy = np.repeat(pos[None], ts.size, axis=0)
         else:
-            fam, x = chosen
-            xy = fam.positions(x[None], ts)[0]
-            rows = np.column_stack([t_now + ts, xy])
-            speed = np.hypot(*np.diff(np.vstack([pos, xy]), axis=0).T) / CHECK_DT
-            stopped_flags.extend((speed < STOPPED_SPEED).astype(float).tolist())
-            previous = (t_now, fam, x)
+            xy = np.asarray(motion.positions(ts), dtype=float).reshape(ts.size, 2)
+        speed = np.hypot(*np.diff(np.vstack([pos, xy]), axis=0).T) / np.diff(np.r_[0.0, ts])
+        if speed.max() > v_max * (1 + 1e-6) + 1e-9:
+            raise RuntimeError(f"crowd planner {planner!r} moved the robot at "
+                               f"{speed.max():.3f} m/s, above v_max = {v_max:g} m/s")
+        stopped_flags.extend((speed < STOPPED_SPEED).astype(float).tolist())
+        rows = np.column_stack([t_now + ts, xy])
         executed.extend(map(tuple, rows))
+        vel = (xy[-1] - (xy[-2] if ts.size > 1 else pos)) / (ts[-1] - (ts[-2] if ts.size > 1
+                                                                       else 0.0))
         pos = rows[-1, 1:].copy()
         t_now = float(rows[-1, 0])
-        step += 1
+        n_step += 1
         if progress is not None:
-            progress(f"step {step}: t = {t_now - episode.t_start:.1f} s, {how}, "
+            progress(f"step {n_step}: t = {t_now - episode.t_start:.1f} s, {how}, "
                      f"{spent:.2f} s, {np.hypot(*(goal - pos)):.1f} m to go")
     if arrived is None and np.hypot(*(goal - pos)) <= GOAL_TOLERANCE:
         arrived = t_now
