@@ -578,3 +578,21 @@ def test_strategy_lattice_is_the_seed_stage_without_a_fallback():
     assert not res.certified and not res.fallback
     assert res.nit == 0 and res.fallback_runs == 0
     assert res.x.shape == a.x.shape and "no certified" in res.message
+    # The shortest route's lattice held no route, so the slower and the wider-berth lattices
+    # (subgraphs of it) were skipped, and the finer one was still tried.
+    how = {e["route"]: e for e in res.seed_routes}
+    assert how["shortest"]["found"] is False and "skipped" not in how["shortest"]
+    for label in ("brisk", "wide berth"):
+        assert how[label]["skipped"] == "no route on a less constrained lattice"
+    assert how["fine"]["found"] is False and "skipped" not in how["fine"]
+    # and they really hold none: the skip changes no outcome
+    from ellipse_planner.planner import SEED_ROUTES
+    from ellipse_planner.refine import lattice_spacing
+
+    obj = Objective(blocked, bspline_path(blocked), margin=0.003, cost="length", v_max=1.5)
+    h, dt, _ = lattice_spacing(blocked, 1.5)
+    for label, time_cost, extra, _, scale, speed in SEED_ROUTES:
+        if label in ("brisk", "wide berth"):
+            assert space_time_seed(obj, v_max=speed * 1.5, h=h * scale, dt=dt * scale,
+                                   clearance=0.003 + extra * h * scale,
+                                   time_cost=time_cost) is None

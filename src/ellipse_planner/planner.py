@@ -187,11 +187,18 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
             tried.append(entry)
             if rows is not None:
                 attempt(entry, rows)
+    empty = []  # (scale, speed, extra) of the lattices that held no route
     for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
         if len(found) >= N_SEED_CERTIFIED:
             break
         v_lat = speed * v_top
         if other and not routes:
+            continue
+        if any(scale == s0 and speed <= v0 and extra >= e0 for s0, v0, e0 in empty):
+            # the same lattice with slower moves or more clearance: a subgraph of one that
+            # held no route holds none either (the time cost changes the optimum, not that)
+            tried.append({"route": label, "found": False,
+                          "skipped": "no route on a less constrained lattice"})
             continue
         if tried and time.perf_counter() > deadline:
             tried.append({"route": label, "found": False, "skipped": "time budget spent"})
@@ -204,6 +211,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
             continue  # a finer lattice than the memory bound allows: not this route
         entry = {"route": label, "found": rows is not None}
         tried.append(entry)
+        if rows is None and not other:
+            empty.append((scale, speed, extra))
         if rows is None or any(r.shape == rows.shape and np.array_equal(r, rows)
                                for r in routes):
             entry["duplicate"] = rows is not None
