@@ -83,6 +83,7 @@ CROWD_PLANNERS = {}
 CONSTANT_LOOKAHEAD = 1.0  # [s] the look-ahead whose uncertainty "constant" holds for all time
 SUBGOAL_SPEED = 0.8  # the sub-goal lies this share of v_max * horizon ahead, at most
 PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded by this
+WARM_SPEED = 0.9  # the warm start keeps to this share of v_max (the refinement aims inside)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,7 +167,7 @@ class SmoothPlanner(CrowdPlanner):
     def step(self, step):
         sc = step.scenario
         family = bspline_path(sc, order=self.order, control_points=self.control_points)
-        x_warm = (_refit(self.previous, step.t_now, family, sc)
+        x_warm = (_refit(self.previous, step.t_now, family, sc, step.v_max)
                   if self.previous is not None else None)
         route = None
         try:
@@ -370,7 +371,8 @@ def _predicted(tracks, t_now, *, q, r, z, horizon, robot_radius, body, uncertain
         times, xy = p.times[seen][-OBSERVED_FRAMES:], p.xy[seen][-OBSERVED_FRAMES:]
         if noise:
             xy = xy + gen.normal(0.0, noise, size=xy.shape)
-        state = fit_track(times, xy, t_now, q=q, r=r)
+        # (t_now within rounding of a frame time counts as that frame)
+        state = fit_track(times, xy, max(t_now, float(times[-1])), q=q, r=r)
         ids.append(p.id)
         seen_xy.append(xy[-1])
         vel.append(np.asarray(state.mean, dtype=float)[2:])
@@ -522,7 +524,7 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
             fallbacks[how] += 1
         plans.append({"t": t_now, "subgoal": sub.tolist(), "how": how, "seconds": spent,
                       "obstacles": len(obstacles), **getattr(agent, "last", {})})
-        t_next = min(t_now + replan_every, t_stop)
+        t_next = min(round(episode.t_start + (n_step + 1) * replan_every, 9), t_stop)
         ts = np.arange(1, max(1, round((t_next - t_now) / CHECK_DT)) + 1) * CHECK_DT
         ts = np.minimum(ts, t_next - t_now)
         if motion is None:
@@ -539,8 +541,9 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
         vel = (xy[-1] - (xy[-2] if ts.size > 1 else pos)) / (ts[-1] - (ts[-2] if ts.size > 1
                                                                        else 0.0))
         pos = rows[-1, 1:].copy()
-        t_now = float(rows[-1, 0])
         n_step += 1
+        # on the step grid, not a sum of steps (rounding would drift off the frame times)
+        t_now = min(round(episode.t_start + n_step * replan_every, 9), t_stop)
         if progress is not None:
             progress(f"step {n_step}: t = {t_now - episode.t_start:.1f} s, {how}, "
                      f"{spent:.2f} s, {np.hypot(*(goal - pos)):.1f} m to go")
@@ -583,20 +586,35 @@ def _blocked(obstacles, horizon):
     return blocked
 
 
-def _refit(previous, t_now, family, sc):
-    """The previous plan from ``t_now`` on, fitted onto this step's family (its samples over
-    the look-ahead, the robot waiting at the previous sub-goal once it is there)."""
+def _refit(previous, t_now, family, sc, v_max):
+    """The previous plan from ``t_now`` on, fitted onto this step's family: its samples up to
+    its arrival at the previous sub-goal, then straight on to this step's sub-goal at
+    :data:`WARM_SPEED` times ``v_max``; ``None`` when that does not arrive within the
+    look-ahead.  The fit's arrival time is then stretched, if need be (and possible within
+    the look-ahead), until its speed bound is at most ``WARM_SPEED v_max``."""
     t_prev, fam, x = previous
-    tau = np.linspace(0.0, sc.horizon, 97)
-    xy = fam.positions(x[None], tau + (t_now - t_prev))[0]
+    shift = t_now - t_prev
+    T_rem = max(float(fam.arrival_time(x[None])[0]) - shift, 0.0)
+    tau = np.linspace(0.0, T_rem, max(2, int(np.ceil(T_rem / 0.05)) + 1))
+    xy = fam.positions(x[None], tau + shift)[0]
     xy[0] = sc.start
-    # the fit must end at this family's goal: blend the tail onto it
-    T = float(fam.arrival_time(x[None])[0]) - (t_now - t_prev)
-    T = min(max(T, 0.25 * sc.horizon), sc.horizon)
-    rows = np.column_stack([tau, xy])
-    rows = rows[tau <= T]
-    rows = np.vstack([rows, [T, *sc.goal]])
-    return fit_to_samples(family, rows, sc.domain)
+    on = float(np.hypot(*(np.asarray(sc.goal) - xy[-1]))) / (WARM_SPEED * v_max)
+    T = T_rem + on
+    if T > sc.horizon:
+        return None
+    rows = np.vstack([np.column_stack([tau, xy]), [T, *sc.goal]]) if on > 0 else \
+        np.column_stack([tau, xy])
+    if rows[-1, 0] <= 0:
+        return None
+    x0 = fit_to_samples(family, rows, sc.domain)
+    bound = float(family.speed_bound(x0[None])[0])
+    if bound > WARM_SPEED * v_max and family.free_arrival:
+        stretch = bound / (WARM_SPEED * v_max)
+        if x0[-1] * stretch > sc.horizon:
+            return None
+        x0 = x0.copy()
+        x0[-1] *= stretch  # the same path, slower: the speed scales with 1 / T
+    return x0
 
 
 def _certified(sc, family, x, v_max):
