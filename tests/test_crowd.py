@@ -104,7 +104,7 @@ def test_a_goal_inside_a_standing_person_is_never_reached_and_the_robot_stops():
                          noise=(0.06, 1e-4))
     assert not res.success and np.isnan(res.time_to_goal)
     assert res.collisions_moving == 0
-    assert res.fallbacks["stop"] + res.fallbacks["previous"] > 0
+    assert res.fallbacks["stop"] + res.fallbacks["wait"] + res.fallbacks["previous"] > 0
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -143,9 +143,24 @@ def test_a_registered_planner_runs_in_the_loop_and_is_scored(monkeypatch):
     ep = Episode("walkers", 0, 0.6, (0.0, 0.2), (6.0, 0.2), 10.0)
     res = simulate_crowd(_walkers(), ep, "straight", noise=(0.06, 1e-4))
     assert res.success and res.collisions_moving == 1 and res.min_clearance < 0
-    assert res.fallbacks == {"previous": 0, "stop": 0}
+    assert res.fallbacks == {"previous": 0, "wait": 0, "stop": 0}
     with pytest.raises(ValueError, match="already registered"):
         crowd.register_crowd_planner("ours", _Straight)
     monkeypatch.setitem(crowd.CROWD_PLANNERS, "fast", lambda: _Straight(speed=2.0))
     with pytest.raises(RuntimeError, match="above v_max"):
         simulate_crowd(_walkers(), ep, "fast", noise=(0.06, 1e-4))
+
+
+def test_subgoal_prefers_the_straight_way_and_says_when_nothing_is_free():
+    p, g = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    sub, free = crowd.subgoal(p, g, 4.0)
+    assert free and np.allclose(sub, [4.0, 0.0])
+    sub, free = crowd.subgoal(p, np.array([3.0, 0.0]), 4.0)
+    assert free and np.allclose(sub, [3.0, 0.0])  # the goal itself when within reach
+    ahead = lambda pts: np.abs(np.asarray(pts)[:, 1]) < 0.5  # noqa: E731 (the x axis blocked)
+    sub, free = crowd.subgoal(p, g, 4.0, ahead)
+    assert free and abs(sub[1]) >= 0.5
+    assert np.hypot(*sub) == pytest.approx(4.0)  # the full reach, turned by 25 degrees
+    assert np.degrees(np.arctan2(abs(sub[1]), sub[0])) == pytest.approx(25.0)
+    sub, free = crowd.subgoal(p, g, 4.0, lambda pts: np.ones(len(pts), dtype=bool))
+    assert not free and np.allclose(sub, [4.0, 0.0])

@@ -29,9 +29,15 @@ no plan is certified, the fall-back is, in this order (:data:`FALLBACKS`):
 ``"previous"``
     the previous plan, re-fitted onto the new step's family, if that is certified against
     the *new* prediction;
+``"wait"``
+    stand still where the robot is, when that is certified against the new prediction (no
+    acceleration limit: braking is immediate);
 ``"stop"``
-    stand still where the robot is (no acceleration limit: braking is immediate).  Standing
-    is not certified; a collision while stopped is counted apart from one while moving.
+    stand still all the same.  This is not certified; a collision while stopped is counted
+    apart from one while moving.
+
+When every sub-goal candidate lies in a predicted set late in the look-ahead, no plan can end
+there and the search is skipped (``Step.goal_free``).
 
 Scores per episode (:class:`CrowdResult`, the keys SocNavBench scores): success (the goal
 within :data:`GOAL_TOLERANCE` before the time limit), collisions with the recorded people
@@ -76,7 +82,7 @@ GOAL_TOLERANCE = 0.2  # [m] the goal is reached within this distance
 CHECK_DT = 0.02  # [s] the executed trajectory's spacing for the collision check
 TRAJECTORY_DT = 0.1  # [s] spacing of the trajectory rows an episode reports
 STOPPED_SPEED = 0.05  # [m/s] below this the robot counts as stopped
-FALLBACKS = ("previous", "stop")
+FALLBACKS = ("previous", "wait", "stop")
 #: The planners of :func:`simulate_crowd` by name: ``name -> factory() -> CrowdPlanner``
 #: (:func:`register_crowd_planner`).
 CROWD_PLANNERS = {}
@@ -95,7 +101,9 @@ class Step:
     filters' velocities ``(m, 2)`` [m/s] of everyone tracked now; ``obstacles`` their
     predictions over ``[0, horizon]`` (local time) as the planner asked for them
     (:attr:`CrowdPlanner.uncertainty`), and ``scenario`` the step's planning problem: those
-    obstacles, from the robot's position to the sub-goal, horizon ``horizon``.
+    obstacles, from the robot's position to the sub-goal, horizon ``horizon``; ``goal_free``
+    is False when every sub-goal candidate lies in a predicted set late in the look-ahead
+    (:func:`subgoal`), so that no plan can end there.
     """
 
     t_now: float
@@ -105,6 +113,7 @@ class Step:
     people: tuple
     obstacles: tuple
     scenario: Scenario
+    goal_free: bool
     v_max: float
     horizon: float
     replan_every: float
@@ -169,14 +178,15 @@ class SmoothPlanner(CrowdPlanner):
         family = bspline_path(sc, order=self.order, control_points=self.control_points)
         x_warm = (_refit(self.previous, step.t_now, family, sc, step.v_max)
                   if self.previous is not None else None)
-        route = None
-        try:
-            res = plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length",
-                       x0=x_warm, strategy="lattice")
-            ok = bool(res.certified)
-            route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
-        except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan
-            res, ok = None, False
+        route, ok = None, False
+        if step.goal_free:  # else no plan can end at the sub-goal: do not search
+            try:
+                res = plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length",
+                           x0=x_warm, strategy="lattice")
+                ok = bool(res.certified)
+                route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
+            except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan
+                ok = False
         self.last = {"route": route}
         if ok:
             x, how = np.asarray(res.x, dtype=float), "plan"
@@ -184,7 +194,15 @@ class SmoothPlanner(CrowdPlanner):
             x, how = x_warm, "previous"
         else:
             self.previous = None
-            return None
+            here = tuple(step.position)
+            still = dataclasses.replace(sc, start=here, goal=here)
+            fam = bspline_path(still, order=self.order, control_points=self.control_points)
+            m = fam.n_control - 2
+            x = np.r_[[here[0]] * m, [here[1]] * m, [fam.t_goal]]
+            if not _certified(still, fam, x, step.v_max):
+                return None
+            point = np.asarray(here)
+            return Motion(lambda tau: np.repeat(point[None], np.size(tau), 0), "wait", True)
         self.previous = (step.t_now, family, x)
         return Motion(lambda tau, f=family, x=x: f.positions(x[None], tau)[0], how, True)
 
@@ -295,12 +313,13 @@ def subgoal(position, goal, reach, blocked=None, n_try=(1.0, 0.75, 0.5, 0.25),
     ``blocked(points) -> bool array`` says which candidate points are unusable (inside a
     predicted set late in the look-ahead); the candidates are tried nearest to the straight
     way first: the shares ``n_try`` of ``reach`` along the line, then turned by
-    ``angles_deg``.  Returns the first free one, or the first candidate if none is.
+    ``angles_deg``.  Returns ``(point, free)``: the first free one and True, or the first
+    candidate and False if none is free.
     """
     p, g = np.asarray(position, dtype=float), np.asarray(goal, dtype=float)
     d = float(np.hypot(*(g - p)))
     if d <= reach and (blocked is None or not blocked(g[None])[0]):
-        return g
+        return g, True
     heading = math.atan2(*(g - p)[::-1]) if d > 0 else 0.0
     cands = []
     for share in n_try:
@@ -310,9 +329,9 @@ def subgoal(position, goal, reach, blocked=None, n_try=(1.0, 0.75, 0.5, 0.25),
             cands.append(p + r * np.array([math.cos(a), math.sin(a)]))
     cands = np.array(cands)
     if blocked is None:
-        return cands[0]
+        return cands[0], True
     free = ~np.asarray(blocked(cands), dtype=bool)
-    return cands[int(np.argmax(free))] if free.any() else cands[0]
+    return (cands[int(np.argmax(free))], True) if free.any() else (cands[0], False)
 
 
 @dataclasses.dataclass
@@ -493,7 +512,7 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
     reach = SUBGOAL_SPEED * v_max * horizon
     executed = [(t_now, *pos)]
     stopped_flags = []
-    seconds, fallbacks, plans = [], {"previous": 0, "stop": 0}, []
+    seconds, fallbacks, plans = [], dict.fromkeys(FALLBACKS, 0), []
     agent = CROWD_PLANNERS[planner]()
     vel = np.zeros(2)
     arrived = None
@@ -506,13 +525,13 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
             tracks, t_now, q=q, r=r, z=z, horizon=horizon, robot_radius=robot_radius,
             body=body, uncertainty=agent.uncertainty, gen=gen, noise=observation_noise,
             reach_of=(v_max + 2.5) * horizon + 2.0, position=pos)
-        sub = subgoal(pos, goal, reach, _blocked(obstacles, horizon))
+        sub, sub_free = subgoal(pos, goal, reach, _blocked(obstacles, horizon))
         lo = np.minimum(pos, sub) - PLAN_MARGIN
         hi = np.maximum(pos, sub) + PLAN_MARGIN
         sc = Scenario(obstacles, domain=(lo[0], hi[0], lo[1], hi[1]), start=tuple(pos),
                       goal=tuple(sub), horizon=horizon)
-        step = Step(t_now, pos.copy(), vel.copy(), goal, people, obstacles, sc, v_max, horizon,
-                    replan_every, robot_radius, gen)
+        step = Step(t_now, pos.copy(), vel.copy(), goal, people, obstacles, sc, sub_free,
+                    v_max, horizon, replan_every, robot_radius, gen)
         t0 = time.perf_counter()
         motion = agent.step(step)
         spent = time.perf_counter() - t0
