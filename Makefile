@@ -40,6 +40,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_safe_sets.py
 	$(BIN)/python benchmarks/bench_ompl.py
 	$(BIN)/python benchmarks/bench_scaling.py
+	$(BIN)/python benchmarks/bench_prediction.py
+	$(BIN)/python benchmarks/bench_crowd.py
 
 # A fresh clone's notebooks are untrusted, and JupyterLab then shows a slider panel's saved
 # state as text ("interactive(children=(FloatSlider(...") until the notebook is run: trust
