@@ -596,3 +596,23 @@ def test_strategy_lattice_is_the_seed_stage_without_a_fallback():
             assert space_time_seed(obj, v_max=speed * 1.5, h=h * scale, dt=dt * scale,
                                    clearance=0.003 + extra * h * scale,
                                    time_cost=time_cost) is None
+
+
+def test_refine_iterations_cap_the_seed_stage_and_are_checked(monkeypatch):
+    # The caps reach every refinement of the seed stage; bad ones say what is wrong.
+    import ellipse_planner.planner as P
+
+    seen = []
+    real = P.refine
+
+    def spy(obj, x0, **kw):
+        seen.append((kw["max_iter"], kw["warm_max_iter"]))
+        return real(obj, x0, **kw)
+
+    monkeypatch.setattr(P, "refine", spy)
+    res = plan(SC, rng=1, path=bspline_path(SC), v_max=1.5, refine_iterations=(7, 3))
+    assert seen and set(seen) == {(7, 3)} and res.strategy == "lattice+refine"
+    for bad, message in (((0, 5), "at least 1|>= 1"), ((5,), "two iteration counts"),
+                         ((5, 10**6), "at most 100000")):
+        with pytest.raises((ValueError, TypeError), match=message):
+            plan(SC, rng=1, path=bspline_path(SC), v_max=1.5, refine_iterations=bad)

@@ -90,6 +90,9 @@ CONSTANT_LOOKAHEAD = 1.0  # [s] the look-ahead whose uncertainty "constant" hold
 SUBGOAL_SPEED = 0.8  # the sub-goal lies this share of v_max * horizon ahead, at most
 PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded by this
 WARM_SPEED = 0.9  # the warm start keeps to this share of v_max (the refinement aims inside)
+#: Newton iterations of a step's refinements (the last weight's, each earlier one's): a step
+#: has 0.4 s, and a capped refinement is certified like any other (plan's refine_iterations)
+STEP_ITERATIONS = (40, 40)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,8 +171,10 @@ class SmoothPlanner(CrowdPlanner):
     name = "ours"
     summary = "smooth paths certified against the growing predicted boxes"
 
-    def __init__(self, uncertainty="growing", order=4, control_points=7):
+    def __init__(self, uncertainty="growing", order=4, control_points=7,
+                 iterations=STEP_ITERATIONS):
         self.uncertainty, self.order, self.control_points = uncertainty, order, control_points
+        self.iterations = iterations
         self.previous = None  # (t_now, family, x) of the plan being executed
         self.last = {}
 
@@ -182,7 +187,7 @@ class SmoothPlanner(CrowdPlanner):
         if step.goal_free:  # else no plan can end at the sub-goal: do not search
             try:
                 res = plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length",
-                           x0=x_warm, strategy="lattice")
+                           x0=x_warm, strategy="lattice", refine_iterations=self.iterations)
                 ok = bool(res.certified)
                 route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
             except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan

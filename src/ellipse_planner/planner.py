@@ -97,9 +97,21 @@ SEED_ROUTES = (("shortest", 0.0, 0.5, False, 1.0, 1.0),
 DIRECT_ROUTE = ("direct", 0.5, 0.5, LATTICE_SPEED)
 SEED_MAX_ITER = 200  # Newton iterations per weight for a seed route (the planner certifies)
 SEED_WARM_ITER = 200  # (the weights before the last only bring the start near: no warning)
+MAX_REFINE_ITERATIONS = 100_000  # plan's refine_iterations: a cap, not a way to hang
 N_SEED_CERTIFIED = 1  # the seed stage stops after this many certified routes (the cheapest wins)
 MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x, 4x margin
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
+
+
+def _pair(name, value):
+    """``value`` as a 2-tuple, or a TypeError naming ``name``."""
+    try:
+        pair = tuple(value)
+    except TypeError:
+        pair = ()
+    if len(pair) != 2:
+        raise TypeError(f"{name} must be two iteration counts (last, earlier) (got {value!r})")
+    return pair
 
 
 def _path_cost(obj, x):
@@ -119,14 +131,16 @@ def _warm(path, x0, bounds):
     return np.clip(x, lo, hi)
 
 
-def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, unproved=None):
+def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, unproved=None,
+                iterations=(SEED_MAX_ITER, SEED_WARM_ITER)):
     """The warm start (``x0``, if given: refined and certified, and the answer when it is
     certified), then the direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
     :data:`SEED_ROUTES`, each fitted, refined and certified.
 
     Returns the cheapest certified ``(x, certificate)`` or ``(None, None)``; appends one
     dict per route to ``tried`` (what was tried and how it ended), and ``(cost, x)`` of each
-    refined route that did not certify to ``unproved`` (if given).  No new route starts
+    refined route that did not certify to ``unproved`` (if given).  ``iterations`` caps each
+    refinement's Newton iterations: the last weight's and each earlier one's.  No new route starts
     after ``deadline`` (a ``time.perf_counter()`` value).
     """
     scenario, v_max = problem.scenario, problem.v_max
@@ -146,8 +160,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
             first = fit_to_samples(path, rows, scenario.domain) if start is None else start
-            x = refine(obj, first, v_max=v_max, max_iter=SEED_MAX_ITER,
-                       warm_max_iter=SEED_WARM_ITER)
+            x = refine(obj, first, v_max=v_max, max_iter=iterations[0],
+                       warm_max_iter=iterations[1])
             cert = problem.certify(x)
             m = margin
             for _ in range(MARGIN_BUMPS):
@@ -156,8 +170,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
                 if blocked.collisions(x[None])[0] > 0:
                     break  # inside a set at a sample: no corner cut that a margin would fix
                 m *= 2.0  # between the samples the path cut a corner: keep further off
-                x = refine(objective_at(m), x, v_max=v_max, max_iter=SEED_MAX_ITER,
-                           warm_max_iter=SEED_WARM_ITER)
+                x = refine(objective_at(m), x, v_max=v_max, max_iter=iterations[0],
+                           warm_max_iter=iterations[1])
                 cert = problem.certify(x)
         cost_x = _path_cost(obj, x)
         entry.update(certified=bool(cert.certified), cost=cost_x,
@@ -396,7 +410,8 @@ class Problem:
 def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=None,
          max_attempts=3, n_certify=10, safe_set="box", n_starts=1, minimizer="ga",
          cost=None, v_max=None, strategy=None, time_budget=None, progress=None, window=None,
-         start=None, start_velocity=None, terminal=None, x0=None, seed=_UNSET, **options):
+         start=None, start_velocity=None, terminal=None, x0=None, refine_iterations=None,
+         seed=_UNSET, **options):
     """Plan a path through the scenario's moving uncertain ellipses (paper §4).
 
     Parameters
@@ -503,6 +518,12 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         The smooth pipeline refines and certifies it first and stops there when it is
         certified (the seed route ``"warm"``); the minimizer starts from it (the contract's
         ``x0``: the GA's first individual).
+    refine_iterations : (int, int), optional
+        The seed stage's caps on each refinement's Newton iterations: the last weight's run
+        and each earlier one's (default :data:`SEED_MAX_ITER`, :data:`SEED_WARM_ITER`).  A
+        receding horizon that replans every fraction of a second caps them lower: a capped
+        refinement is certified like any other, and a cap, unlike a time budget, stops at the
+        same place on every machine.
     **options
         Passed to the minimizer (for the GA: ``population_size``, ``elite_count``,
         ``crossover_fraction``, ``mutation``, ``max_generations``,
@@ -557,9 +578,15 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         options = {**options, "x0": x0}
     name = minimizer if isinstance(minimizer, str) else \
         f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}".lstrip(".")
+    iterations = (SEED_MAX_ITER, SEED_WARM_ITER) if refine_iterations is None else tuple(
+        check_count(f"refine_iterations[{i}]", n, 1)
+        for i, n in enumerate(_pair("refine_iterations", refine_iterations)))
+    if max(iterations) > MAX_REFINE_ITERATIONS:
+        raise ValueError(f"refine_iterations must be at most {MAX_REFINE_ITERATIONS} each "
+                         f"(got {refine_iterations!r})")
     run = _Run(problem=problem, fmin=fmin, name=name, options=options, gen=gen,
                n_certify=n_certify, attempts=1 if mode == "paper" else max_attempts,
-               budget=budget, progress=progress, x0=x0, mode=mode)
+               budget=budget, progress=progress, x0=x0, mode=mode, iterations=iterations)
     best = None  # (not certified, fun), start
     start_funs = []
     for _ in range(n_starts):
@@ -591,6 +618,7 @@ class _Run:
     progress: object
     x0: np.ndarray | None
     mode: str
+    iterations: tuple = (SEED_MAX_ITER, SEED_WARM_ITER)  # the seed stage's Newton caps
     tried: list = field(default_factory=list)  # every seed route tried, over the starts
     nit: int = 0
     nfev: int = 0
@@ -636,7 +664,7 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
     unproved = []
     if seed_stage:
         chosen, cert = _seed_stage(problem, problem.objective, m, run.gen, run.tried,
-                                   t_start + run.budget, run.x0, unproved)
+                                   t_start + run.budget, run.x0, unproved, run.iterations)
     if chosen is None and not fallback:
         # no fallback: the cheapest refined route, or the straight segment if none was found
         path = problem.path
