@@ -1,8 +1,9 @@
-"""Command line: ``python -m ellipse_planner {plan,robustness,sweep,figures} ...``.
+"""Command line: ``python -m ellipse_planner {plan,robustness,sweep,crowd,figures} ...``.
 
 Bad arguments and bad scenario files give a one-line ``error: ...`` on stderr and exit
 status 2; ``plan`` exits 1 when no certified path was found, ``robustness`` when the robust
-path collides in some run, ``sweep`` when some plan raised (run it again to resume).
+path collides in some run, ``sweep`` when some plan raised and ``crowd`` when some episode
+raised (run it again to resume).
 Ctrl-C prints ``interrupted`` on stderr and exits with status 130 (128 + SIGINT, what a shell
 reports for a process killed by Ctrl-C).
 
@@ -16,6 +17,25 @@ that it gets its own error message; a long value is cut short when an error echo
 ``--json`` mode too: a line at each 10 % of the runs of both paths (and at least every 30 s
 between), with one estimate of the time left over both, so that a long study is not silent
 and not a line a second.
+
+``crowd`` runs closed-loop episodes through a recorded crowd (issue 22)::
+
+    python -m ellipse_planner crowd --scene zara01 --episodes 0-19 \
+        --planner ours,constant,nominal --out crowd.csv [--json] [--workers N]
+
+``--scene`` is a vendored scene (``eth``, ``hotel``, ``zara01``, ``zara02``,
+``students001``) or a track file of the same format; ``--episodes`` takes ``A-B``
+(inclusive), ``N`` or both comma-separated, indices 0 to 999
+(:data:`ellipse_planner.sweep.MAX_EPISODES`); episode ``i`` is
+``episodes(scene, max + 1, seed=--episode-seed)[i]`` and runs with the generator
+``--seed + i``; ``--planner`` takes one or more names of the crowd planners' registry
+(with ``ellipse_planner.crowd_peers``'s once it exists), all on the same episodes.  One CSV
+row per scene, planner and episode, resumable, on a local pool or Dask, as ``sweep``
+(:class:`ellipse_planner.sweep.CrowdTask`).  With ``--json`` each episode run now (not the
+rows already in ``--out``) prints one line: its ``CrowdResult.to_dict()`` with the executed
+trajectory as ``[t, x, y]`` rows every 0.1 s, times on the recording's clock (frame / 25 s).
+Without ``--json``, a table per planner of the episodes in ``--out`` goes to stdout.
+Collisions are results, not errors: the exit status is 0 unless an episode raised.
 
 With ``--json``, ``plan`` and ``robustness`` print one line of strict JSON (RFC 8259, which
 has no ``Infinity`` or ``NaN``): a number that is not finite is written ``null``.  That
@@ -258,6 +278,7 @@ def _parser():
                     help="perturbation model (default constant)")
     rb.add_argument("--json", action="store_true", help="print one JSON object")
     _add_sweep_parser(sub)
+    _add_crowd_parser(sub)
     fig = sub.add_parser("figures", help="regenerate the paper's figures")
     fig.add_argument("--out", type=_folder, default="figures",
                      help="output folder (default: figures/)")
@@ -337,6 +358,98 @@ def _add_sweep_parser(sub):
                          "tcp://127.0.0.1:8786) instead; needs the 'cluster' extra")
 
 
+def _episode_list(text):
+    """argparse type: episode indices as ``0-99``, ``3,5,8`` or both, in order, each once,
+    every one in ``[0, MAX_EPISODES)``."""
+    from .sweep import MAX_EPISODES
+
+    top = MAX_EPISODES - 1
+    out = []
+    for part in _list_of(str)(text):
+        m = re.fullmatch(r"(\d+)(?:-(\d+))?", part, flags=re.ASCII)
+        if m is None:
+            if re.fullmatch(r"-\d+(?:-\d+)?", part, flags=re.ASCII):
+                raise argparse.ArgumentTypeError(f"episode indices are >= 0 (got "
+                                                 f"{_clip(part)!r})")
+            raise argparse.ArgumentTypeError(f"expected N or A-B, comma-separated (got "
+                                             f"{_clip(part)!r})")
+        first = int(m[1])
+        last = first if m[2] is None else int(m[2])
+        if last < first:
+            raise argparse.ArgumentTypeError(f"empty range {_clip(part)!r} (write A-B with "
+                                             f"A <= B)")
+        if last > top:
+            raise argparse.ArgumentTypeError(f"episode indices run from 0 to {top} (got "
+                                             f"{_clip(part)!r})")
+        out.extend(range(first, last + 1))
+    return list(dict.fromkeys(out))
+
+
+def _add_crowd_parser(sub):
+    from .sweep import MAX_EPISODES, crowd_planners
+    from .tracks import SCENES
+
+    planners = crowd_planners()
+    summaries = "; ".join(f"{name}: {getattr(f, 'summary', '') or name}"
+                          for name, f in planners.items())
+    cr = sub.add_parser(
+        "crowd", help="closed-loop episodes through a recorded crowd (ETH/UCY), planners "
+                      "side by side: one CSV row per episode, resumable",
+        description="Run each planner on the same episodes of a recorded scene (start and "
+                    "goal across it at a busy moment, the people replayed as recorded, the "
+                    "robot replanning every --replan-every seconds) and append one CSV row "
+                    "of metrics per scene, planner and episode to --out as it finishes. Rows "
+                    "already in --out are skipped, so running the same command again "
+                    "resumes it. Progress goes to stderr.")
+    cr.add_argument("--scene", required=True, metavar="NAME|FILE",
+                    help=f"a vendored scene ({', '.join(SCENES)}) or a track file "
+                         f"('frame id x y' a line, frames 0.4 s apart)")
+    cr.add_argument("--episodes", type=_episode_list, default=[0], metavar="0-99[,120,...]",
+                    help=f"episode indices: ranges A-B (inclusive) and single ones, "
+                         f"comma-separated, each in 0..{MAX_EPISODES - 1} (default 0)")
+    cr.add_argument("--planner", type=_list_of(_one_of(tuple(planners))), default=["ours"],
+                    metavar="P[,P...]",
+                    help=f"planners, all on the same episodes (default ours). {summaries}")
+    cr.add_argument("--out", required=True, metavar="FILE.csv",
+                    help="the CSV file: created, or resumed if it exists (its rows are "
+                         "checked first; a bad one stops the run with the file unchanged)")
+    cr.add_argument("--json", action="store_true",
+                    help="print one JSON line per episode run now: its metrics, start, goal "
+                         "and the executed trajectory as [t, x, y] rows every 0.1 s (times "
+                         "on the recording's clock)")
+    cr.add_argument("--episode-seed", type=_seed, default=0, metavar="N",
+                    help="seed of the episodes' start/goal draw (default 0)")
+    cr.add_argument("--seed", type=_seed, default=0, metavar="N",
+                    help="episode i runs with the random generator seed + i (default 0)")
+    cr.add_argument("--replan-every", type=_positive_float, default=0.4, metavar="S",
+                    help="replanning period and planning deadline [s] (default 0.4; at most "
+                         "--horizon)")
+    cr.add_argument("--horizon", type=_positive_float, default=4.8, metavar="S",
+                    help="look-ahead of each plan [s] (default 4.8)")
+    cr.add_argument("--v-max", type=_positive_float, default=1.2, metavar="V",
+                    help="the robot's speed limit [m/s] (default 1.2; the episodes are drawn "
+                         "for 1.2 whatever it is)")
+    cr.add_argument("--robot-radius", type=_nonneg_float, default=0.3, metavar="R",
+                    help="the robot's radius [m] (default 0.3)")
+    cr.add_argument("--z", type=_positive_float, default=2.0, metavar="Z",
+                    help="predicted boxes' half-widths in standard deviations (default 2)")
+    cr.add_argument("--observation-noise", type=_nonneg_float, default=0.0, metavar="M",
+                    help="standard deviation of noise on each observed position [m] "
+                         "(default 0)")
+    cr.add_argument("--enforce-deadline", action="store_true",
+                    help="discard a plan that took longer than --replan-every (the "
+                         "fall-back applies); default: use it, and report the share of "
+                         "deadlines met")
+    cr.add_argument("--redo-bad", action="store_true",
+                    help="drop the bad rows of --out and run their episodes again")
+    cr.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                    help="local processes (default: one per core; 1 runs in this process)")
+    cr.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run on the Dask cluster whose scheduler is at ADDRESS instead "
+                         "(needs the 'cluster' extra; a track file must be readable at the "
+                         "same path on the workers)")
+
+
 def _count(n, noun):
     """``1 row``, ``2 rows``."""
     return f"{n} {noun}{'' if n == 1 else 's'}"
@@ -352,6 +465,96 @@ def _duration(seconds):
     return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
 
 
+def _progress(command, noun, out):
+    """``run_sweep``'s progress callback: a line on stderr at the start, at the end and at
+    most every PROGRESS_SECONDS between."""
+    last = [-math.inf]
+
+    def progress(p):
+        now = time.monotonic()
+        if p.done < p.todo and p.done > 0 and now - last[0] < PROGRESS_SECONDS:
+            return
+        last[0] = now
+        left = "" if p.remaining is None else f", about {_duration(p.remaining)} left"
+        failed = f", {p.failed} failed" if p.failed else ""
+        print(f"{command}: {p.done}/{p.todo} {noun} done{failed} ({p.skipped} already in "
+              f"{out}); {_duration(p.elapsed)} elapsed{left}", file=sys.stderr, flush=True)
+
+    return progress
+
+
+def _crowd(args):
+    from .sweep import crowd_tasks, run_sweep, sweep_executor
+
+    if args.workers is not None and args.scheduler is not None:
+        raise ValueError("give --workers or --scheduler, not both")
+    if args.replan_every > args.horizon:
+        raise ValueError(f"--replan-every {args.replan_every:g} must not exceed --horizon "
+                         f"{args.horizon:g}")
+    tasks = crowd_tasks(args.scene, args.episodes, args.planner,
+                        episode_seed=args.episode_seed, seed=args.seed,
+                        replan_every=args.replan_every, horizon=args.horizon,
+                        v_max=args.v_max, robot_radius=args.robot_radius, z=args.z,
+                        observation_noise=args.observation_noise,
+                        enforce_deadline=args.enforce_deadline)
+
+    def on_row(row):
+        _print_json(row["json"])
+        sys.stdout.flush()
+
+    try:
+        with sweep_executor(workers=args.workers, scheduler=args.scheduler) as executor:
+            result = run_sweep(tasks, args.out, executor=executor,
+                               progress=_progress("crowd", "episodes", args.out),
+                               redo_bad=args.redo_bad, on_row=on_row if args.json else None)
+    except OSError as exc:  # --out cannot be read or written
+        raise ValueError(f"--out {args.out!r}: {exc.strerror or exc}") from None
+    for task, exc in result.failed[:5]:
+        print(f"failed: {task.scene} {task.planner} episode {task.episode}: "
+              f"{type(exc).__name__}: {_clip(str(exc), 200)}", file=sys.stderr)
+    if not args.json:
+        _crowd_table(tasks, args.out)
+    if result.failed:
+        print(f"crowd: {len(result.failed)} episodes failed; run the same command again to "
+              f"retry them (the {result.skipped + result.written} rows in {args.out} are "
+              f"kept)", file=sys.stderr)
+        return 1
+    print(f"crowd: {_count(result.written, 'row')} written, {result.skipped} already there: "
+          f"{_count(result.total, 'episode')} in {args.out}", file=sys.stderr)
+    return 0
+
+
+def _crowd_table(tasks, out):
+    """Per planner, over this run's episodes that have a row in ``out``: how many, the
+    share that reached the goal, the collisions (moving / stopped), the median of the
+    episodes' median planning times and the mean share of deadlines met."""
+    from .sweep import CROWD_INPUT_COLUMNS, read_rows
+
+    def key(values):
+        return tuple(str(values[c]) for c in CROWD_INPUT_COLUMNS)
+
+    wanted = {key(t.inputs()): t.planner for t in tasks}
+    rows = {}
+    for row in read_rows(out):
+        planner = wanted.get(key(row))
+        if planner is not None:
+            rows.setdefault(planner, []).append(row)
+    print("planner        episodes  success  collisions moving/stopped  plan s (median)  "
+          "deadline met")
+    for planner in dict.fromkeys(t.planner for t in tasks):
+        got = rows.get(planner, [])
+        if not got:
+            print(f"{planner:<14} {0:>8}")
+            continue
+        success = np.mean([r["success"] == "True" for r in got])
+        moving = sum(int(r["collisions_moving"]) for r in got)
+        stopped = sum(int(r["collisions_stopped"]) for r in got)
+        median = np.median([float(r["plan_seconds_median"]) for r in got])
+        met = np.mean([float(r["deadline_met"]) for r in got])
+        print(f"{planner:<14} {len(got):>8}  {success:>7.0%}  {moving:>17}/{stopped:<8}"
+              f"{median:>16.3f}  {met:>12.0%}")
+
+
 def _sweep(args):
     from .sweep import make_tasks, run_sweep, sweep_executor
 
@@ -363,21 +566,10 @@ def _sweep(args):
                        theta_bound_deg=args.theta_bound_deg, safe_sets=args.safe_set,
                        options=options, mode=args.mode, path=args.path,
                        minimizer=args.minimizer, path_options=_path_options(args))
-    last = [-math.inf]
-
-    def progress(p):
-        now = time.monotonic()
-        if p.done < p.todo and p.done > 0 and now - last[0] < PROGRESS_SECONDS:
-            return
-        last[0] = now
-        left = "" if p.remaining is None else f", about {_duration(p.remaining)} left"
-        failed = f", {p.failed} failed" if p.failed else ""
-        print(f"sweep: {p.done}/{p.todo} plans done{failed} ({p.skipped} already in "
-              f"{args.out}); {_duration(p.elapsed)} elapsed{left}", file=sys.stderr, flush=True)
-
     try:
         with sweep_executor(workers=args.workers, scheduler=args.scheduler) as executor:
-            result = run_sweep(tasks, args.out, executor=executor, progress=progress,
+            result = run_sweep(tasks, args.out, executor=executor,
+                               progress=_progress("sweep", "plans", args.out),
                                redo_bad=args.redo_bad)
     except OSError as exc:  # --out cannot be read or written
         raise ValueError(f"--out {args.out!r}: {exc.strerror or exc}") from None
@@ -663,6 +855,8 @@ def main(argv=None):
             return _robustness(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "crowd":
+            return _crowd(args)
         if args.command == "figures":
             from .viz.figures import write_figures
             from .viz.tables import format_markdown

@@ -36,6 +36,15 @@ given" (the scenario's own uncertainty, the planner's default option); floats ar
 with ``repr``, which reads back to the same float; booleans as ``True`` / ``False``.
 ``seconds`` is the plan's own time in its worker.
 
+Crowd episodes (issue 22) run through the same machinery: a :class:`CrowdTask` is one
+closed-loop episode through a recorded crowd (:func:`~ellipse_planner.crowd.simulate_crowd`),
+:func:`crowd_tasks` builds a scene's episodes x planners, and their file has its own columns
+(:data:`CROWD_INPUT_COLUMNS`, :data:`CROWD_RESULT_COLUMNS`).  What :func:`run_sweep` asks of
+a kind of task is six methods: ``inputs()`` (the key), ``columns(tasks)`` and
+``column_types()`` (the file), ``context_key()`` and ``context()`` (what tasks share, built
+once where the sweep starts: a scenario, a scene's filter noise) and ``run(context)`` (the
+row).  One sweep holds one kind of task.
+
 Dask: a worker that dies mid-sweep has its tasks run again elsewhere by the scheduler (up to
 ``distributed.scheduler.allowed-failures`` times); what still fails is a failed task, as
 above.  A local ``ProcessPoolExecutor`` that loses a process is broken for good: every plan
@@ -47,6 +56,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import functools
 import io
 import itertools
 import json
@@ -62,19 +72,27 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import clip
+from .checks import check_count, clip, nonneg_number, positive
+from .crowd import CROWD_PLANNERS, FALLBACKS, Episode, episodes, scene_noise, simulate_crowd
 from .gallery import scenario_from_spec
 from .paths import get_path
 from .planner import plan
+from .tracks import SCENES, load_tracks
 
 __all__ = [
+    "CROWD_INPUT_COLUMNS",
+    "CROWD_RESULT_COLUMNS",
     "INPUT_COLUMNS",
+    "MAX_EPISODES",
     "MAX_TASKS",
     "RESULT_COLUMNS",
+    "CrowdTask",
     "SweepProgress",
     "SweepResult",
     "Task",
     "check_rows",
+    "crowd_planners",
+    "crowd_tasks",
     "make_tasks",
     "plan_fields",
     "read_rows",
@@ -142,6 +160,30 @@ class Task:
     def theta_bound(self):
         """``theta_bound_deg`` in [rad], or ``None``."""
         return None if self.theta_bound_deg is None else float(np.deg2rad(self.theta_bound_deg))
+
+    # With inputs(), what run_sweep asks of a kind of task (CrowdTask has the same).
+
+    @classmethod
+    def columns(cls, tasks):
+        """``(key columns, result columns)`` of a file of these tasks."""
+        return _columns(tasks)
+
+    @classmethod
+    def column_types(cls):
+        """``column -> check(cell)`` for :func:`check_rows`."""
+        return _COLUMN_TYPES
+
+    def context_key(self):
+        """What tasks share, built once where the sweep starts: the scenario's spec."""
+        return (self.scenario, self.h, self.k, self.theta_bound_deg)
+
+    def context(self):
+        """The scenario (a ValueError if it cannot be built)."""
+        return _scenario_of(self)
+
+    def run(self, context):
+        """The row: :func:`run_task` on the built scenario."""
+        return run_task(self, context)
 
 
 def run_seeds(scenario, seeds, *, executor=None, progress=None, **options):
@@ -360,7 +402,7 @@ _COLUMN_TYPES = {
 }
 
 
-def check_rows(rows, header, key_columns):
+def check_rows(rows, header, key_columns, column_types=None):
     """Which rows of a sweep's file are bad, and why.
 
     Parameters
@@ -370,6 +412,9 @@ def check_rows(rows, header, key_columns):
     header : list of str
     key_columns : list of str
         The input columns, whose cells are a row's key.
+    column_types : dict, optional
+        ``column -> check(cell)`` (raising ValueError on a bad cell); default the plan
+        sweep's (:meth:`Task.column_types`).
 
     Returns
     -------
@@ -378,6 +423,7 @@ def check_rows(rows, header, key_columns):
         wrong number of cells (a row cut short, or two merged), a cell that does not read
         as its column's type, or a second row for a plan already in the file.
     """
+    column_types = _COLUMN_TYPES if column_types is None else column_types
     good, bad, seen = [], [], {}
     for line, cells in rows:
         if len(cells) != len(header):
@@ -386,7 +432,7 @@ def check_rows(rows, header, key_columns):
             continue
         row = dict(zip(header, cells, strict=True))
         wrong = None
-        for column, check in _COLUMN_TYPES.items():
+        for column, check in column_types.items():
             if column in row:
                 try:
                     check(row[column])
@@ -405,6 +451,189 @@ def check_rows(rows, header, key_columns):
     return good, bad
 
 
+# -- crowd episodes (issue 22): one row per (scene, planner, episode) -----------------------
+
+#: Episode indices run from 0 to MAX_EPISODES - 1: ``episodes(scene, index + 1)`` is drawn
+#: where the sweep starts (about 3 s for 1000 on zara01), before any episode runs.
+MAX_EPISODES = 1000
+
+#: The inputs of a crowd row, its key, in this order.
+CROWD_INPUT_COLUMNS = ("scene", "planner", "episode", "episode_seed", "seed", "replan_every",
+                       "horizon", "v_max", "robot_radius", "z", "observation_noise",
+                       "enforce_deadline")
+
+#: The results of a crowd row: ``CrowdResult.to_dict()`` without ``trajectory``, its
+#: ``fallbacks`` flattened (``fallbacks_previous``, ``fallbacks_stop``), and the episode's
+#: wall-clock ``seconds`` in its worker.
+CROWD_RESULT_COLUMNS = ("t_start", "start", "goal", "time_limit", "success", "time_to_goal",
+                        "path_length", "min_clearance", "collisions_moving",
+                        "collisions_stopped", "plan_seconds_median", "plan_seconds_max",
+                        "deadline_met", "cycles", *(f"fallbacks_{n}" for n in FALLBACKS),
+                        "body_semi_axes", "seconds")
+
+_CROWD_COLUMN_TYPES = {
+    "scene": _nonempty, "planner": _nonempty, "episode": _int, "episode_seed": _int,
+    "seed": _int, "replan_every": _float, "horizon": _float, "v_max": _float,
+    "robot_radius": _float, "z": _float, "observation_noise": _float,
+    "enforce_deadline": _bool, "t_start": _float, "start": _numbers, "goal": _numbers,
+    "time_limit": _float, "success": _bool, "time_to_goal": _float, "path_length": _float,
+    "min_clearance": _float, "collisions_moving": _int, "collisions_stopped": _int,
+    "plan_seconds_median": _float, "plan_seconds_max": _float, "deadline_met": _float,
+    "cycles": _int, **{f"fallbacks_{n}": _int for n in FALLBACKS},
+    "body_semi_axes": _numbers, "seconds": _float,
+}
+
+
+def crowd_planners():
+    """:data:`~ellipse_planner.crowd.CROWD_PLANNERS`, with the peers that
+    ``ellipse_planner.crowd_peers`` registers (OMPL, social force) once that module exists."""
+    try:
+        from . import crowd_peers  # noqa: F401  (importing it registers its planners)
+    except ImportError:  # not written yet, or its libraries are missing: ours only
+        pass
+    return CROWD_PLANNERS
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_tracks(scene, stamp):
+    return load_tracks(scene)
+
+
+def _crowd_tracks(scene):
+    """``load_tracks(scene)``, read once per process (a file again once it has changed)."""
+    if scene in SCENES:
+        return _cached_tracks(scene, None)
+    try:
+        st = os.stat(scene)
+    except OSError:
+        return load_tracks(scene)  # its own one-line TrackError
+    return _cached_tracks(scene, (st.st_mtime_ns, st.st_size, st.st_ino))
+
+
+@dataclass(frozen=True)
+class CrowdTask:
+    """One closed-loop episode through a recorded crowd, a row of a crowd sweep:
+    ``simulate_crowd(scene, episodes(scene, episode + 1, seed=episode_seed)[episode],
+    planner, rng=seed + episode, ...)`` (:func:`~ellipse_planner.crowd.simulate_crowd`).
+
+    ``scene`` is a vendored scene's name or a track file's path (on a Dask cluster, a path
+    every worker can read).  The per-episode generator ``seed + episode`` makes an episode's
+    result the same whichever worker runs it.  ``drawn`` is the :class:`Episode` itself,
+    when :func:`crowd_tasks` has drawn it already (not part of the key).  The filter's noise
+    is fitted once where the sweep starts (:func:`~ellipse_planner.crowd.scene_noise`: on the
+    other scenes) and sent to the workers.
+    """
+
+    scene: str
+    planner: str
+    episode: int
+    episode_seed: int = 0
+    seed: int = 0
+    replan_every: float = 0.4
+    horizon: float = 4.8
+    v_max: float = 1.2
+    robot_radius: float = 0.3
+    z: float = 2.0
+    observation_noise: float = 0.0
+    enforce_deadline: bool = False
+    drawn: Episode | None = field(default=None, compare=False, repr=False)
+
+    def inputs(self):
+        """The key columns of this task's row (:data:`CROWD_INPUT_COLUMNS`)."""
+        out = {name: getattr(self, name) for name in CROWD_INPUT_COLUMNS}
+        return {name: v + 0.0 if isinstance(v, float) else v for name, v in out.items()}
+
+    @classmethod
+    def columns(cls, tasks):
+        return list(CROWD_INPUT_COLUMNS), list(CROWD_RESULT_COLUMNS)
+
+    @classmethod
+    def column_types(cls):
+        return _CROWD_COLUMN_TYPES
+
+    def context_key(self):
+        return self.scene
+
+    def context(self):
+        """The filter's noise ``(q, r)`` for the scene, once its file has been read (a
+        TrackError in one line if it cannot be)."""
+        tracks = _crowd_tracks(self.scene)
+        return scene_noise(tracks.name if tracks.name in SCENES else "")
+
+    def run(self, context):
+        """The row: the episode's metrics (:data:`CROWD_RESULT_COLUMNS`), and under the key
+        ``json`` (not a column) its whole ``to_dict()``, trajectory included, with
+        ``episode_seed`` and ``seed``."""
+        tracks = _crowd_tracks(self.scene)
+        episode = self.drawn
+        if episode is None:
+            episode = episodes(tracks, self.episode + 1, seed=self.episode_seed)[self.episode]
+        crowd_planners()  # in a fresh worker too
+        t0 = time.perf_counter()
+        res = simulate_crowd(
+            tracks, episode, self.planner, replan_every=self.replan_every,
+            horizon=self.horizon, v_max=self.v_max, robot_radius=self.robot_radius, z=self.z,
+            observation_noise=self.observation_noise, enforce_deadline=self.enforce_deadline,
+            rng=self.seed + self.episode, noise=context)
+        seconds = time.perf_counter() - t0
+        obj = {**res.to_dict(), "episode_seed": self.episode_seed, "seed": self.seed}
+        row = {k: v for k, v in obj.items() if k not in ("trajectory", "fallbacks")}
+        row.update({f"fallbacks_{n}": int(obj["fallbacks"].get(n, 0)) for n in FALLBACKS})
+        row.update(self.inputs())
+        return {**row, "seconds": seconds, "json": obj}
+
+
+def crowd_tasks(scene, episode_indices, planners, *, episode_seed=0, seed=0,
+                replan_every=0.4, horizon=4.8, v_max=1.2, robot_radius=0.3, z=2.0,
+                observation_noise=0.0, enforce_deadline=False):
+    """The crowd sweep of one scene: a :class:`CrowdTask` per episode and planner, the
+    planners varying fastest (so that a sweep cut short has compared them on the same
+    episodes).
+
+    Everything is checked here, before any episode runs: the planners (names of
+    :func:`crowd_planners`), the indices (integers in ``[0, MAX_EPISODES)``), the settings
+    (as :func:`~ellipse_planner.crowd.simulate_crowd` checks them), the track file (a
+    :class:`~ellipse_planner.tracks.TrackError` naming its file and line), and that the scene
+    has that many episodes: they are drawn here, with the default ``v_max`` of
+    :func:`~ellipse_planner.crowd.episodes` whatever ``v_max`` is, so that every setting
+    meets the same episodes.  Raises ValueError in one line.
+    """
+    registry = crowd_planners()
+    planners = list(dict.fromkeys(planners))
+    if not planners:
+        raise ValueError("planners: give at least one")
+    for name in planners:
+        if name not in registry:
+            raise ValueError(f"unknown crowd planner {clip(str(name))!r} (known: "
+                             f"{', '.join(registry)})")
+    indices = list(dict.fromkeys(check_count("episode", i, minimum=0)
+                                 for i in episode_indices))
+    if not indices:
+        raise ValueError("episode_indices: give at least one")
+    if max(indices) >= MAX_EPISODES:
+        raise ValueError(f"episode {max(indices)}: indices run from 0 to {MAX_EPISODES - 1} "
+                         f"(sweep.MAX_EPISODES)")
+    episode_seed, seed = (check_count(n, v, minimum=0)
+                          for n, v in (("episode_seed", episode_seed), ("seed", seed)))
+    settings = dict(replan_every=positive("replan_every", replan_every),
+                    horizon=positive("horizon", horizon), v_max=positive("v_max", v_max),
+                    robot_radius=nonneg_number("robot_radius", robot_radius),
+                    z=positive("z", z),
+                    observation_noise=nonneg_number("observation_noise", observation_noise),
+                    enforce_deadline=bool(enforce_deadline))
+    if settings["replan_every"] > settings["horizon"]:
+        raise ValueError(f"replan_every ({replan_every:g} s) must not exceed the horizon "
+                         f"({horizon:g} s)")
+    scene = os.fsdecode(scene)
+    tracks = _crowd_tracks(scene)
+    try:
+        drawn = episodes(tracks, max(indices) + 1, seed=episode_seed)
+    except ValueError as exc:
+        raise ValueError(f"episode {max(indices)} cannot be drawn: {exc}") from None
+    return [CrowdTask(scene, name, i, episode_seed, seed, drawn=drawn[i], **settings)
+            for i in indices for name in planners]
+
+
 def read_rows(out):
     """The rows of a sweep's CSV file, as dicts of strings (``[]`` if there is no file)."""
     out = Path(out)
@@ -420,7 +649,7 @@ def _header_line(header):
     return buf.getvalue().encode("utf-8")
 
 
-def _open_out(out, header, key_columns, redo_bad=False):
+def _open_out(out, header, key_columns, redo_bad=False, column_types=None):
     """Open ``out`` for appending, locked, with ``header`` written or checked; its good rows.
 
     Nothing is written before every check has passed: a file this refuses is left as it was.
@@ -441,14 +670,14 @@ def _open_out(out, header, key_columns, redo_bad=False):
                 raise ValueError(f"{out}: another sweep is writing to it (the file is "
                                  f"locked); wait for it to finish, or write to another "
                                  f"file") from None
-        rows = _read_checked(out, fh, header, key_columns, redo_bad)
+        rows = _read_checked(out, fh, header, key_columns, redo_bad, column_types)
     except BaseException:
         fh.close()
         raise
     return io.TextIOWrapper(fh, encoding="utf-8", newline=""), rows
 
 
-def _read_checked(out, fh, header, key_columns, redo_bad):
+def _read_checked(out, fh, header, key_columns, redo_bad, column_types):
     """The checks of :func:`_open_out` on the open, locked file; leaves it at its end."""
     data = fh.read()
     head = _header_line(header)
@@ -481,7 +710,7 @@ def _read_checked(out, fh, header, key_columns, redo_bad):
                          f"(only in the file: {clip(', '.join(extra)) or '-'}; only in "
                          f"this sweep: {clip(', '.join(missing)) or '-'}; or another "
                          f"order): write to another file")
-    rows, bad = check_rows(numbered, header, key_columns)
+    rows, bad = check_rows(numbered, header, key_columns, column_types)
     if bad and not redo_bad:
         line, why = bad[0]
         more = f" (and {len(bad) - 1} more bad rows)" if len(bad) > 1 else ""
@@ -505,13 +734,15 @@ def _read_checked(out, fh, header, key_columns, redo_bad):
     return rows
 
 
-def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None, redo_bad=False):
+def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None, redo_bad=False,
+              on_row=None):
     """Run the tasks not yet in ``out`` and append one CSV row per plan as it finishes.
 
     Parameters
     ----------
-    tasks : iterable of Task
-        Duplicates (the same inputs) are run once.
+    tasks : iterable of Task, or of CrowdTask
+        One kind of task per sweep (a kind has its own columns).  Duplicates (the same
+        inputs) are run once.
     out : str or os.PathLike
         The CSV file; created with its header if missing, else resumed (its header must be
         this sweep's).
@@ -526,6 +757,9 @@ def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None, redo_ba
     redo_bad : bool
         Drop the file's bad rows (:func:`check_rows`) and run their plans again, instead of
         refusing the file.
+    on_row : callable, optional
+        ``on_row(row)`` with each row's dict as it is written (the keys that are not
+        columns too, such as a crowd episode's ``json``).
 
     Returns
     -------
@@ -541,18 +775,22 @@ def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None, redo_ba
     """
     t0 = time.perf_counter()
     tasks = list(tasks)
-    key_columns, result_columns = _columns(tasks)
+    kinds = {type(t) for t in tasks} or {Task}
+    if len(kinds) > 1:
+        names = ", ".join(sorted(k.__name__ for k in kinds))
+        raise ValueError(f"one kind of task per sweep (got {names})")
+    kind = kinds.pop()
+    key_columns, result_columns = kind.columns(tasks)
     header = key_columns + result_columns
     unique = {}
     for task in tasks:
         unique.setdefault(_key(task.inputs(), key_columns), task)
-    # The scenarios are built here, once each, so that bad input fails before any work.
-    scenarios = {}
+    # What the tasks share (a scenario) is built here, once, so bad input fails before any work.
+    contexts = {}
     for task in unique.values():
-        spec = (task.scenario, task.h, task.k, task.theta_bound_deg)
-        if spec not in scenarios:
-            scenarios[spec] = _scenario_of(task)
-    fh, rows = _open_out(out, header, key_columns, redo_bad)
+        if task.context_key() not in contexts:
+            contexts[task.context_key()] = task.context()
+    fh, rows = _open_out(out, header, key_columns, redo_bad, kind.column_types())
     with fh:
         have = {_key(r, key_columns) for r in rows}
         todo = [(key, t) for key, t in unique.items() if key not in have]
@@ -574,29 +812,29 @@ def run_sweep(tasks, out, *, executor=None, progress=None, timeout=None, redo_ba
             writer.writerow([_cell(row.get(c)) for c in header])
             fh.flush()
             written += 1
+            if on_row is not None:
+                on_row(row)
 
         report()
         if executor is None:
             for _, task in todo:
                 try:
-                    row = run_task(task, scenarios[(task.scenario, task.h, task.k,
-                                                    task.theta_bound_deg)])
+                    row = task.run(contexts[task.context_key()])
                 except Exception as exc:  # reported, and retried on resume
                     failed.append((task, exc))
                 else:
                     record(row)
                 report()
         else:
-            _run_on(executor, todo, scenarios, record, failed, report, timeout, t0)
+            _run_on(executor, todo, contexts, record, failed, report, timeout, t0)
     return SweepResult(len(unique), skipped, written, failed, time.perf_counter() - t0)
 
 
-def _run_on(executor, todo, scenarios, record, failed, report, timeout, t0):
+def _run_on(executor, todo, contexts, record, failed, report, timeout, t0):
     pending = {}
     try:
         for _, task in todo:
-            scenario = scenarios[(task.scenario, task.h, task.k, task.theta_bound_deg)]
-            pending[executor.submit(run_task, task, scenario)] = task
+            pending[executor.submit(task.run, contexts[task.context_key()])] = task
         while pending:
             left = None if timeout is None else timeout - (time.perf_counter() - t0)
             if left is not None and left <= 0:
