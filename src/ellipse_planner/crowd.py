@@ -74,8 +74,8 @@ from .tracks import DT, SCENES, Tracks, load_tracks
 from .uncertainty import Bounded
 
 __all__ = ["CROWD_PLANNERS", "FALLBACKS", "CrowdPlanner", "CrowdResult", "Episode", "Motion",
-           "SmoothPlanner", "Step", "episodes", "register_crowd_planner", "scene_noise",
-           "simulate_crowd", "subgoal"]
+           "SmoothPlanner", "Step", "episodes", "predicted_people", "register_crowd_planner",
+           "scene_noise", "simulate_crowd", "subgoal"]
 
 OBSERVED_FRAMES = 8  # observations a filter is fitted to (3.2 s, the ETH/UCY protocol)
 GOAL_TOLERANCE = 0.2  # [m] the goal is reached within this distance
@@ -382,11 +382,18 @@ class CrowdResult:
                 "trajectory": np.round(self.trajectory, 4).tolist()}
 
 
-def _predicted(tracks, t_now, *, q, r, z, horizon, robot_radius, body, uncertainty, gen,
-               noise, reach_of, position):
-    """The people of one step: ``(ids, xy, velocities)`` as observed now, and the obstacles
-    of those within ``reach_of`` [m], predicted and expressed in the step's local time
-    ``t - t_now``, with the bounds ``uncertainty`` asks for (:class:`CrowdPlanner`)."""
+def predicted_people(tracks, t_now, *, q, r, z=2.0, horizon=2.4, robot_radius=0.3,
+                     body=BODY_SEMI_AXES, uncertainty="growing", gen=None, noise=0.0,
+                     reach_of=np.inf, position=(0.0, 0.0)):
+    """The people of one step: ``(ids, xy, velocities)`` as observed at ``t_now`` [s], and
+    the obstacles of those within ``reach_of`` [m] of ``position``, predicted over
+    ``horizon`` [s] and expressed in the step's local time ``t - t_now``, with the bounds
+    ``uncertainty`` asks for (``"growing"``, ``"constant"`` or ``"nominal"``,
+    :class:`CrowdPlanner`).  ``noise`` [m] is the observation noise drawn from ``gen``."""
+    if uncertainty not in ("growing", "constant", "nominal"):
+        raise ValueError(f"uncertainty must be 'growing', 'constant' or 'nominal' (got "
+                         f"{uncertainty!r})")
+    position = np.asarray(position, dtype=float)
     obstacles, ids, seen_xy, vel = [], [], [], []
     for p in tracks.people:
         if not (p.times[0] <= t_now + 1e-9 and p.times[-1] >= t_now - 1e-9):
@@ -526,7 +533,7 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
         if np.hypot(*(goal - pos)) <= GOAL_TOLERANCE:
             arrived = t_now
             break
-        people, obstacles = _predicted(
+        people, obstacles = predicted_people(
             tracks, t_now, q=q, r=r, z=z, horizon=horizon, robot_radius=robot_radius,
             body=body, uncertainty=agent.uncertainty, gen=gen, noise=observation_noise,
             reach_of=(v_max + 2.5) * horizon + 2.0, position=pos)
@@ -588,7 +595,7 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
         fallbacks=fallbacks, trajectory=traj[keep], robot_radius=robot_radius,
         body_semi_axes=tuple(body), plans=plans,
         settings={"replan_every": replan_every, "horizon": horizon, "v_max": v_max, "z": z,
-                  "observation_noise": observation_noise,
+                  "filter_noise": [q, r], "observation_noise": observation_noise,
                   "enforce_deadline": bool(enforce_deadline)})
 
 

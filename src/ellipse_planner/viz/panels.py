@@ -448,3 +448,74 @@ def smooth_path_panel(scenario=None, **start):
 
 
 __all__ += ["smooth_path_panel"]
+
+
+def crowd_panel(**start):
+    """Run button panel: one closed-loop episode through a recorded crowd (notebook 07).
+
+    A ``scene`` dropdown (the vendored ETH/UCY scenes), the ``episode`` index
+    (:func:`~ellipse_planner.crowd.episodes`, seed 0), the ``planner`` (every registered
+    one), the boxes' confidence ``z``, the look-ahead ``horizon`` [s] and the replanning
+    period ``replan_every`` [s].  Each Run simulates the episode
+    (:func:`~ellipse_planner.crowd.simulate_crowd`, a progress line per step) and draws it
+    (:func:`~ellipse_planner.viz.crowd_figures.plot_episode`).  ``start`` overrides the
+    controls' initial values.
+
+    Returns an ``ipywidgets.interactive`` (manual); ``.result`` is the episode's
+    :meth:`~ellipse_planner.crowd.CrowdResult.to_dict` without its trajectory.
+    """
+    import ipywidgets as w
+    import matplotlib.pyplot as plt
+
+    from ..crowd import CROWD_PLANNERS, episodes, simulate_crowd
+    from ..tracks import SCENES
+    from .crowd_figures import plot_episode
+
+    p = _controls("crowd_panel", {"scene": "zara01", "episode": 0, "planner": "ours",
+                                  "z": 2.0, "horizon": 2.4, "replan_every": 0.4}, start)
+    state = {}
+
+    def run(scene, episode, planner, z, horizon, replan_every):
+        _close_previous(state)
+        ep = episodes(scene, episode + 1)[episode]
+        t0 = time.perf_counter()
+        last = [t0]
+
+        def say(message):
+            if time.perf_counter() - last[0] >= 1.0:  # about one line a second
+                last[0] = time.perf_counter()
+                print(message, flush=True)
+
+        if replan_every > horizon:
+            print(f"the replanning period ({replan_every:g} s) must not exceed the "
+                  f"look-ahead ({horizon:g} s)")
+            return None
+        res = simulate_crowd(scene, ep, planner, z=z, horizon=horizon,
+                             replan_every=replan_every, progress=say)
+        fig, ax = plt.subplots(figsize=(9, 6), layout="constrained")
+        state["fig"] = fig
+        plot_episode(scene, res, ax=ax)
+        plt.show()
+        print(f"simulated in {time.perf_counter() - t0:.0f} s: {len(res.plan_seconds)} steps, "
+              f"planning {res.plan_seconds_median:.3f} s per step in median, "
+              f"{res.deadline_met:.0%} within the {replan_every:g} s deadline; fall-backs "
+              f"{res.fallbacks}")
+        out = res.to_dict()
+        out.pop("trajectory")
+        return out
+
+    style = {"description_width": "initial"}
+    return _interactive(
+        run, manual=True,
+        scene=w.Dropdown(options=list(SCENES), value=p["scene"], description="scene",
+                         style=style),
+        episode=_slider("int", p["episode"], 0, 19, 1, "episode"),
+        planner=w.Dropdown(options=list(CROWD_PLANNERS), value=p["planner"],
+                           description="planner", style=style),
+        z=_slider("float", p["z"], 0.5, 3.0, 0.1, "z (box half-width in σ)"),
+        horizon=_slider("float", p["horizon"], 0.8, 4.8, 0.4, "look-ahead [s]"),
+        replan_every=_slider("float", p["replan_every"], 0.4, 2.0, 0.4, "replan every [s]"),
+    )
+
+
+__all__ += ["crowd_panel"]
