@@ -870,6 +870,10 @@ def main(argv=None):
                 print(f"error: cannot write figures to {args.out!r}: {exc.strerror or exc}",
                       file=sys.stderr)
                 return 2
+            from .viz.crowd_figures import write_crowd_figures
+
+            write_crowd_figures(args.out,
+                                log=lambda msg: print(msg, file=sys.stderr, flush=True))
             print("Reproduction (paper vs ours):")
             print(format_markdown(rows))
             if args.readme is not None:

@@ -11,7 +11,8 @@ from ..crowd import predicted_people
 from ..tracks import Tracks, load_tracks
 from .figures import box_corners
 
-__all__ = ["animate_episode", "plot_calibration", "plot_episode", "plot_tracks"]
+__all__ = ["animate_episode", "plot_calibration", "plot_episode", "plot_tracks",
+           "write_crowd_figures"]
 
 
 def _tracks(scene):
@@ -176,3 +177,36 @@ def animate_episode(tracks, result, filename, *, fps=5, dpi=60, every=2):
     anim.save(filename, writer=PillowWriter(fps=fps), dpi=dpi)
     plt.close(fig)
     return filename
+
+
+def write_crowd_figures(out="figures", *, log=print, scene="zara01", episode=0):
+    """``make figures``' crowd files in ``out``: ``fig_crowd_calibration.png`` (the predicted
+    box's coverage per look-ahead, noise fitted leave one scene out, z = 2) and
+    ``crowd_episode.gif`` (one closed-loop episode of ``"ours"``, 2.4 s look-ahead, played at
+    twice its speed).  Each is written to a temporary file and renamed into place; returns
+    the episode's :class:`~ellipse_planner.crowd.CrowdResult`."""
+    import matplotlib.pyplot as plt
+
+    from ..crowd import episodes, simulate_crowd
+    from ..prediction import leave_one_scene_out
+    from .figures import output_folder, write_atomically
+
+    out = output_folder(out)
+    scores = {"scenes": {}}
+    for s in leave_one_scene_out(z=2.0):
+        scores["scenes"][s.scene] = {"calibration": {"2": {
+            "lookahead": list(map(float, s.calibration.lookahead)),
+            "coverage": list(map(float, s.calibration.coverage)),
+            "nominal": s.calibration.nominal}}}
+    ax = plot_calibration(scores)
+    path = out / "fig_crowd_calibration.png"
+    write_atomically(path, lambda tmp: ax.figure.savefig(tmp, dpi=150, bbox_inches="tight"))
+    plt.close(ax.figure)
+    log(f"wrote {path}")
+    ep = episodes(scene, episode + 1)[episode]
+    res = simulate_crowd(scene, ep, "ours", horizon=2.4)
+    path = out / "crowd_episode.gif"
+    write_atomically(path, lambda tmp: animate_episode(scene, res, tmp, fps=5, every=4))
+    log(f"wrote {path} ({scene}, episode {episode}: "
+        f"{'reached the goal' if res.success else 'did not reach the goal'})")
+    return res

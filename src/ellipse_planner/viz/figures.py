@@ -449,7 +449,7 @@ def plot_beyond_box(scenario, paths, *, times=(1.5, 3.0, 4.5), highlight=None, a
     return axes
 
 
-def _output_folder(out):
+def output_folder(out):
     """``out`` as a Path to a folder, created with its parents if missing; an OSError that
     says what is in the way (a file, a dangling symbolic link) rather than "File exists"."""
     if isinstance(out, str) and not out.strip():
@@ -465,7 +465,7 @@ def _output_folder(out):
     return out
 
 
-def _write_atomically(path, write):
+def write_atomically(path, write):
     """``write(tmp)`` to a temporary file next to ``path``, then rename it to ``path``.
 
     The rename (``os.replace``) is atomic, so a reader, or another process writing the same
@@ -578,7 +578,7 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     from ..scenario import paper_scenario
 
     safe_set = get_safe_set(safe_set).name
-    out = _output_folder(out)
+    out = output_folder(out)
     scenario = paper_scenario()
     state = {}
 
@@ -619,13 +619,13 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     for i, (name, draw, pdf) in enumerate(jobs, 1):
         path = out / name
         if name.endswith(".gif"):
-            _write_atomically(path, draw)
+            write_atomically(path, draw)
         else:
             fig = np.ravel(draw())[0].figure
-            _write_atomically(path, partial(fig.savefig, dpi=150, bbox_inches="tight"))
+            write_atomically(path, partial(fig.savefig, dpi=150, bbox_inches="tight"))
             if pdf:
                 # No CreationDate: the same figure gives the same bytes (a clean git status).
-                _write_atomically(path.with_suffix(".pdf"),
+                write_atomically(path.with_suffix(".pdf"),
                                   partial(fig.savefig, bbox_inches="tight",
                                           metadata={"CreationDate": None}))
             plt.close(fig)
@@ -635,6 +635,6 @@ def write_figures(out="figures", *, log=print, seed=0, runs=500, safe_set="box")
     table = out / "reproduction.md"
     text = ("Reproduction (paper vs ours), written by `make figures`:\n\n"
             + format_markdown(rows) + "\n")
-    _write_atomically(table, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    write_atomically(table, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     log(f"wrote {table}")
     return rows
