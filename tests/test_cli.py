@@ -31,6 +31,7 @@ FIGURE_FILES = {
     "fig_path.png", "fig_path.pdf",
     "path_animation.gif", "fig_beyond_box.png", "reproduction.md",
 }
+CROWD_FILES = {"crowd_episode.gif", "fig_crowd_calibration.png"}  # write_crowd_figures
 MAGIC = {".png": b"\x89PNG\r\n\x1a\n", ".pdf": b"%PDF-", ".gif": b"GIF8",
          ".md": b"Reproduction (paper vs ours)"}
 
@@ -72,8 +73,8 @@ def test_figures_command_writes_every_figure_and_the_table(figures_run):
     run, out = figures_run, figures_run.out
     assert run.status == 0, run.err
     # every file, renamed into place: no temporary file is left
-    assert {p.name for p in out.iterdir()} == FIGURE_FILES
-    for name in FIGURE_FILES:
+    assert {p.name for p in out.iterdir()} == FIGURE_FILES | CROWD_FILES
+    for name in FIGURE_FILES | CROWD_FILES:
         path = out / name
         assert path.read_bytes().startswith(MAGIC[path.suffix]), name
         logged = f"wrote {path.with_suffix('.png')} and its .pdf" if name.endswith(".pdf") \
