@@ -56,6 +56,7 @@ import time
 import numpy as np
 
 from .checks import clip as _clip
+from .crowd import DEFAULT_HORIZON
 from .ga import MUTATIONS
 from .gallery import GALLERY
 from .minimizers import MINIMIZERS
@@ -424,8 +425,9 @@ def _add_crowd_parser(sub):
     cr.add_argument("--replan-every", type=_positive_float, default=0.4, metavar="S",
                     help="replanning period and planning deadline [s] (default 0.4; at most "
                          "--horizon)")
-    cr.add_argument("--horizon", type=_positive_float, default=4.8, metavar="S",
-                    help="look-ahead of each plan [s] (default 4.8)")
+    cr.add_argument("--horizon", type=_positive_float, default=DEFAULT_HORIZON, metavar="S",
+                    help=f"look-ahead of each plan [s] (default {DEFAULT_HORIZON:g}: at the "
+                         f"protocol's 4.8 s the predicted boxes close a crowd)")
     cr.add_argument("--v-max", type=_positive_float, default=1.2, metavar="V",
                     help="the robot's speed limit [m/s] (default 1.2; the episodes are drawn "
                          "for 1.2 whatever it is)")

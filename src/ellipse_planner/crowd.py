@@ -86,6 +86,10 @@ FALLBACKS = ("previous", "wait", "stop")
 #: The planners of :func:`simulate_crowd` by name: ``name -> factory() -> CrowdPlanner``
 #: (:func:`register_crowd_planner`).
 CROWD_PLANNERS = {}
+#: [s] the look-ahead a step plans over by default.  Not the protocol's 4.8 s: on these
+#: scenes the predicted sigma reaches about 1 m by then, so a person's box is about 2.5 m
+#: from its centre to its side and a crowd's boxes close every way through.
+DEFAULT_HORIZON = 2.4
 CONSTANT_LOOKAHEAD = 1.0  # [s] the look-ahead whose uncertainty "constant" holds for all time
 SUBGOAL_SPEED = 0.8  # the sub-goal lies this share of v_max * horizon ahead, at most
 PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded by this
@@ -462,7 +466,7 @@ def _score(tracks, traj, radius, stopped):
     return clearance, moving_hits, stopped_hits
 
 
-def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=4.8,
+def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=DEFAULT_HORIZON,
                    v_max=1.2, robot_radius=0.3, z=2.0, body=BODY_SEMI_AXES,
                    observation_noise=0.0, enforce_deadline=False, rng=0, noise=None,
                    progress=None):
@@ -481,7 +485,7 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
     replan_every : float
         [s] > 0, the replanning period (and the planning deadline).
     horizon : float
-        [s] > 0, the look-ahead each plan covers.
+        [s] > 0, the look-ahead each plan covers (:data:`DEFAULT_HORIZON`).
     v_max : float
         [m/s] > 0, the robot's speed limit.
     robot_radius : float

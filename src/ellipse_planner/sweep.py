@@ -73,7 +73,15 @@ from typing import NamedTuple
 import numpy as np
 
 from .checks import check_count, clip, nonneg_number, positive
-from .crowd import CROWD_PLANNERS, FALLBACKS, Episode, episodes, scene_noise, simulate_crowd
+from .crowd import (
+    CROWD_PLANNERS,
+    DEFAULT_HORIZON,
+    FALLBACKS,
+    Episode,
+    episodes,
+    scene_noise,
+    simulate_crowd,
+)
 from .gallery import scenario_from_spec
 from .paths import get_path
 from .planner import plan
@@ -463,13 +471,14 @@ CROWD_INPUT_COLUMNS = ("scene", "planner", "episode", "episode_seed", "seed", "r
                        "enforce_deadline")
 
 #: The results of a crowd row: ``CrowdResult.to_dict()`` without ``trajectory``, its
-#: ``fallbacks`` flattened (``fallbacks_previous``, ``fallbacks_stop``), and the episode's
-#: wall-clock ``seconds`` in its worker.
+#: ``fallbacks`` flattened (``fallbacks_previous``, ``fallbacks_wait``, ``fallbacks_stop``),
+#: the filter's ``(q, r)`` as ``filter_noise``, and the episode's wall-clock ``seconds`` in
+#: its worker.
 CROWD_RESULT_COLUMNS = ("t_start", "start", "goal", "time_limit", "success", "time_to_goal",
                         "path_length", "min_clearance", "collisions_moving",
                         "collisions_stopped", "plan_seconds_median", "plan_seconds_max",
                         "deadline_met", "cycles", *(f"fallbacks_{n}" for n in FALLBACKS),
-                        "body_semi_axes", "seconds")
+                        "body_semi_axes", "filter_noise", "seconds")
 
 _CROWD_COLUMN_TYPES = {
     "scene": _nonempty, "planner": _nonempty, "episode": _int, "episode_seed": _int,
@@ -480,7 +489,7 @@ _CROWD_COLUMN_TYPES = {
     "min_clearance": _float, "collisions_moving": _int, "collisions_stopped": _int,
     "plan_seconds_median": _float, "plan_seconds_max": _float, "deadline_met": _float,
     "cycles": _int, **{f"fallbacks_{n}": _int for n in FALLBACKS},
-    "body_semi_axes": _numbers, "seconds": _float,
+    "body_semi_axes": _numbers, "filter_noise": _numbers, "seconds": _float,
 }
 
 
@@ -530,7 +539,7 @@ class CrowdTask:
     episode_seed: int = 0
     seed: int = 0
     replan_every: float = 0.4
-    horizon: float = 4.8
+    horizon: float = DEFAULT_HORIZON
     v_max: float = 1.2
     robot_radius: float = 0.3
     z: float = 2.0
@@ -584,7 +593,7 @@ class CrowdTask:
 
 
 def crowd_tasks(scene, episode_indices, planners, *, episode_seed=0, seed=0,
-                replan_every=0.4, horizon=4.8, v_max=1.2, robot_radius=0.3, z=2.0,
+                replan_every=0.4, horizon=DEFAULT_HORIZON, v_max=1.2, robot_radius=0.3, z=2.0,
                 observation_noise=0.0, enforce_deadline=False):
     """The crowd sweep of one scene: a :class:`CrowdTask` per episode and planner, the
     planners varying fastest (so that a sweep cut short has compared them on the same
