@@ -156,6 +156,17 @@ def positive(name, value):
     return out
 
 
+def pair(name, value, what):
+    """``value`` as a 2-tuple, or a ValueError saying that ``name`` must be ``what``."""
+    try:
+        out = tuple(value)
+    except TypeError:
+        out = ()
+    if len(out) != 2:
+        raise ValueError(f"{name} must be {what} (got {value!r})")
+    return out
+
+
 def check_count(name, value, minimum=1):
     """``value`` as an int, refusing non-integers and values below ``minimum``."""
     # int(inf) and int(nan) raise errors that do not name the argument, and float() of a huge

@@ -60,7 +60,7 @@ from scipy.optimize import OptimizeResult
 
 from . import ga
 from .certify import certify, certify_best
-from .checks import check_count, check_rng, nonneg_number, positive, real_array
+from .checks import check_count, check_rng, nonneg_number, pair, positive, real_array
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import resolve_path
@@ -101,17 +101,6 @@ MAX_REFINE_ITERATIONS = 100_000  # plan's refine_iterations: a cap, not a way to
 N_SEED_CERTIFIED = 1  # the seed stage stops after this many certified routes (the cheapest wins)
 MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x, 4x margin
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
-
-
-def _pair(name, value):
-    """``value`` as a 2-tuple, or a TypeError naming ``name``."""
-    try:
-        pair = tuple(value)
-    except TypeError:
-        pair = ()
-    if len(pair) != 2:
-        raise TypeError(f"{name} must be two iteration counts (last, earlier) (got {value!r})")
-    return pair
 
 
 def _path_cost(obj, x):
@@ -580,7 +569,8 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         f"{getattr(fmin, '__module__', '')}.{getattr(fmin, '__name__', 'minimizer')}".lstrip(".")
     iterations = (SEED_MAX_ITER, SEED_WARM_ITER) if refine_iterations is None else tuple(
         check_count(f"refine_iterations[{i}]", n, 1)
-        for i, n in enumerate(_pair("refine_iterations", refine_iterations)))
+        for i, n in enumerate(pair("refine_iterations", refine_iterations,
+                                   "two iteration counts (last, earlier)")))
     if max(iterations) > MAX_REFINE_ITERATIONS:
         raise ValueError(f"refine_iterations must be at most {MAX_REFINE_ITERATIONS} each "
                          f"(got {refine_iterations!r})")

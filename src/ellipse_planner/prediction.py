@@ -50,7 +50,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import optimize, special
 
-from .checks import check_count, nonneg_number, positive, real_array
+from .checks import check_count, nonneg_number, pair, positive, real_array
 from .scenario_model import Obstacle, Table
 from .tracks import DT, SCENES, Tracks, load_tracks
 from .uncertainty import Tabulated
@@ -681,12 +681,7 @@ def predicted_obstacle(state, horizon, *, z, t_now=None, name="person", robot_ra
                          f"got {mean.shape})")
     horizon, z, step = positive("horizon", horizon), positive("z", z), positive("step", step)
     still_speed = nonneg_number("still_speed", still_speed)
-    try:
-        body = tuple(body)
-    except TypeError:
-        body = ()
-    if len(body) != 2:
-        raise ValueError(f"body must be two semi-axes (a, b) [m] (got {body!r})")
+    body = pair("body", body, "two semi-axes (a, b) [m]")
     a, b = inflated_semi_axes(*body, robot_radius)
     start = state.t if t_now is None else float(real_array("t_now", t_now))
     if not start >= state.t:
