@@ -50,6 +50,7 @@ import numpy as np
 
 from .checks import positive
 from .crowd import GOAL_TOLERANCE, CrowdPlanner, Motion, register_crowd_planner
+from .geometry import body_frame
 
 __all__ = ["OMPLPlanner", "SampledBoxes", "SocialForcePlanner", "polyline_motion"]
 
@@ -172,7 +173,7 @@ class SampledBoxes:
     def _margin(x, y, xc, yc, theta, a_rb, b_rb):
         dx, dy = x - xc, y - yc
         c, s = np.cos(theta), np.sin(theta)
-        u, v = dx * c + dy * s, dy * c - dx * s
+        u, v = body_frame(dx, dy, c, s)
         return np.minimum(a_rb - np.abs(u), b_rb - np.abs(v))
 
     def state_ok(self, x, y, t):
