@@ -456,10 +456,12 @@ def crowd_panel(**start):
     A ``scene`` dropdown (the vendored ETH/UCY scenes), the ``episode`` index
     (:func:`~ellipse_planner.crowd.episodes`, seed 0), the ``planner`` (every registered
     one), the boxes' confidence ``z``, the look-ahead ``horizon`` [s] and the replanning
-    period ``replan_every`` [s].  Each Run simulates the episode
-    (:func:`~ellipse_planner.crowd.simulate_crowd`, a progress line per step) and draws it
-    (:func:`~ellipse_planner.viz.crowd_figures.plot_episode`).  ``start`` overrides the
-    controls' initial values.
+    period ``replan_every`` [s], and how many ``moments`` of the episode show their predicted
+    boxes.  Each Run simulates the episode (:func:`~ellipse_planner.crowd.simulate_crowd`, a
+    progress line about once a second) and draws it
+    (:func:`~ellipse_planner.viz.crowd_figures.plot_episode`); an episode already simulated
+    with the same settings is only drawn again.  ``start`` overrides the controls' initial
+    values.
 
     Returns an ``ipywidgets.interactive`` (manual); ``.result`` is the episode's
     :meth:`~ellipse_planner.crowd.CrowdResult.to_dict` without its trajectory.
@@ -471,12 +473,25 @@ def crowd_panel(**start):
     from ..tracks import SCENES
     from .crowd_figures import plot_episode
 
-    p = _controls("crowd_panel", {"scene": "zara01", "episode": 0, "planner": "ours",
-                                  "z": 2.0, "horizon": 2.4, "replan_every": 0.4}, start)
-    state = {}
+    p = _controls("crowd_panel", {"moments": 3, "scene": "zara01", "episode": 0,
+                                  "planner": "ours", "z": 2.0, "horizon": 2.4,
+                                  "replan_every": 0.4}, start)
+    state = {"episodes": {}}  # the simulated episodes by their settings: a redraw is instant
 
-    def run(scene, episode, planner, z, horizon, replan_every):
+    def run(moments, scene, z, horizon, replan_every, episode, planner):
         _close_previous(state)
+        key = (scene, episode, planner, z, horizon, replan_every)
+        if key in state["episodes"]:
+            res, seconds = state["episodes"][key]
+            fig, ax = plt.subplots(figsize=(9, 6), layout="constrained")
+            state["fig"] = fig
+            t_end = res.trajectory[-1, 0] - res.trajectory[0, 0]
+            plot_episode(scene, res, ax=ax, moments=np.linspace(0.0, t_end, moments + 1)[:-1])
+            plt.show()
+            print(f"simulated in {seconds:.0f} s (drawn again from that run)")
+            out = res.to_dict()
+            out.pop("trajectory")
+            return out
         ep = episodes(scene, episode + 1)[episode]
         t0 = time.perf_counter()
         last = [t0]
@@ -492,9 +507,11 @@ def crowd_panel(**start):
             return None
         res = simulate_crowd(scene, ep, planner, z=z, horizon=horizon,
                              replan_every=replan_every, progress=say)
+        state["episodes"][key] = (res, time.perf_counter() - t0)
         fig, ax = plt.subplots(figsize=(9, 6), layout="constrained")
         state["fig"] = fig
-        plot_episode(scene, res, ax=ax)
+        t_end = res.trajectory[-1, 0] - res.trajectory[0, 0]
+        plot_episode(scene, res, ax=ax, moments=np.linspace(0.0, t_end, moments + 1)[:-1])
         plt.show()
         print(f"simulated in {time.perf_counter() - t0:.0f} s: {len(res.plan_seconds)} steps, "
               f"planning {res.plan_seconds_median:.3f} s per step in median, "
@@ -505,16 +522,19 @@ def crowd_panel(**start):
         return out
 
     style = {"description_width": "initial"}
+    # The number of moments drawn comes first: the browser test moves the first slider, and
+    # a redraw of the episode already simulated is instant (a simulation takes 7-60 s).
     return _interactive(
         run, manual=True,
+        moments=_slider("int", p["moments"], 1, 6, 1, "moments with boxes drawn"),
         scene=w.Dropdown(options=list(SCENES), value=p["scene"], description="scene",
                          style=style),
-        episode=_slider("int", p["episode"], 0, 19, 1, "episode"),
-        planner=w.Dropdown(options=list(CROWD_PLANNERS), value=p["planner"],
-                           description="planner", style=style),
         z=_slider("float", p["z"], 0.5, 3.0, 0.1, "z (box half-width in σ)"),
         horizon=_slider("float", p["horizon"], 0.8, 4.8, 0.4, "look-ahead [s]"),
         replan_every=_slider("float", p["replan_every"], 0.4, 2.0, 0.4, "replan every [s]"),
+        episode=_slider("int", p["episode"], 0, 19, 1, "episode"),
+        planner=w.Dropdown(options=list(CROWD_PLANNERS), value=p["planner"],
+                           description="planner", style=style),
     )
 
 
