@@ -480,43 +480,34 @@ def crowd_panel(**start):
 
     def run(moments, scene, z, horizon, replan_every, episode, planner):
         _close_previous(state)
-        key = (scene, episode, planner, z, horizon, replan_every)
-        if key in state["episodes"]:
-            res, seconds = state["episodes"][key]
-            fig, ax = plt.subplots(figsize=(9, 6), layout="constrained")
-            state["fig"] = fig
-            t_end = res.trajectory[-1, 0] - res.trajectory[0, 0]
-            plot_episode(scene, res, ax=ax, moments=np.linspace(0.0, t_end, moments + 1)[:-1])
-            plt.show()
-            print(f"simulated in {seconds:.0f} s (drawn again from that run)")
-            out = res.to_dict()
-            out.pop("trajectory")
-            return out
-        ep = episodes(scene, episode + 1)[episode]
-        t0 = time.perf_counter()
-        last = [t0]
-
-        def say(message):
-            if time.perf_counter() - last[0] >= 1.0:  # about one line a second
-                last[0] = time.perf_counter()
-                print(message, flush=True)
-
         if replan_every > horizon:
             print(f"the replanning period ({replan_every:g} s) must not exceed the "
                   f"look-ahead ({horizon:g} s)")
             return None
-        res = simulate_crowd(scene, ep, planner, z=z, horizon=horizon,
-                             replan_every=replan_every, progress=say)
-        state["episodes"][key] = (res, time.perf_counter() - t0)
+        key = (scene, episode, planner, z, horizon, replan_every)
+        again = key in state["episodes"]
+        if not again:
+            t0 = time.perf_counter()
+            last = [t0]
+
+            def say(message):
+                if time.perf_counter() - last[0] >= 1.0:  # about one line a second
+                    last[0] = time.perf_counter()
+                    print(message, flush=True)
+
+            res = simulate_crowd(scene, episodes(scene, episode + 1)[episode], planner, z=z,
+                                 horizon=horizon, replan_every=replan_every, progress=say)
+            state["episodes"][key] = (res, time.perf_counter() - t0)
+        res, seconds = state["episodes"][key]
         fig, ax = plt.subplots(figsize=(9, 6), layout="constrained")
         state["fig"] = fig
         t_end = res.trajectory[-1, 0] - res.trajectory[0, 0]
         plot_episode(scene, res, ax=ax, moments=np.linspace(0.0, t_end, moments + 1)[:-1])
         plt.show()
-        print(f"simulated in {time.perf_counter() - t0:.0f} s: {len(res.plan_seconds)} steps, "
-              f"planning {res.plan_seconds_median:.3f} s per step in median, "
-              f"{res.deadline_met:.0%} within the {replan_every:g} s deadline; fall-backs "
-              f"{res.fallbacks}")
+        print(f"simulated in {seconds:.0f} s" + (" (drawn again from that run)" if again else
+              f": {len(res.plan_seconds)} steps, planning {res.plan_seconds_median:.3f} s per "
+              f"step in median, {res.deadline_met:.0%} within the {replan_every:g} s "
+              f"deadline; fall-backs {res.fallbacks}"))
         out = res.to_dict()
         out.pop("trajectory")
         return out
