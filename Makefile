@@ -38,6 +38,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_objective.py
 	$(BIN)/python benchmarks/compare_optimizers.py
 	$(BIN)/python benchmarks/bench_safe_sets.py
+	$(BIN)/python benchmarks/bench_beyond_box.py
 	$(BIN)/python benchmarks/bench_ompl.py
 	$(BIN)/python benchmarks/bench_scaling.py
 	$(BIN)/python benchmarks/bench_prediction.py

@@ -7,7 +7,10 @@ over-covers the exact uncertain set along the obstacles' trajectories;
 path length, and :func:`paired_comparison` says whether one safe set beats another on the same
 seeds by more than the optimiser's noise, and :func:`minimal_detectable_difference` how large a
 difference that test would detect; :func:`safe_set_benchmark` reads the committed
-benchmark of the safe sets' evaluation cost (``benchmarks/results_safe_sets.json``).
+benchmark of the safe sets' evaluation cost (``benchmarks/results_safe_sets.json``), and
+:func:`beyond_box_results` the committed runs of the two heavy studies
+(``benchmarks/bench_beyond_box.py``: the areas over time and the trade-off, at
+:data:`AREA_SETTINGS` and :data:`TRADEOFF_SETTINGS`).
 """
 
 from __future__ import annotations
@@ -21,8 +24,19 @@ from ..robustness import scaled_scenario
 from ..safe_sets import SAFE_SETS, get_safe_set, safe_set_area
 from .ga_tuning import run_seeds
 
-__all__ = ["area_over_time", "minimal_detectable_difference", "obstacle_areas", "paired_comparison",
+__all__ = ["AREA_SETTINGS", "TRADEOFF_SETTINGS", "area_over_time", "beyond_box_results",
+           "minimal_detectable_difference", "obstacle_areas", "paired_comparison",
            "safe_set_benchmark", "safe_set_study", "study_table", "tradeoff"]
+
+#: Notebook 05 section 1's areas (``benchmarks/bench_beyond_box.py``): ``n_times`` times on
+#: [0, ``t_end``] s (every 0.05 s: 15 or 36 samples alias the rotation, notebook 02), the exact
+#: set's area with ``n_psi`` directions to ``rtol`` (the accuracy notebook 02 validates).
+AREA_SETTINGS = {"t_end": 7.0, "n_times": 141, "n_psi": 128, "rtol": 1e-3}
+#: Notebook 05 section 4's trade-off: the factors on every obstacle's (h, k, theta_bound), the
+#: seeds ``0 .. seeds - 1``, the safe sets compared and the GA starts per plan (section 2's).
+TRADEOFF_SETTINGS = {"factors": (0.5, 1.0, 1.5, 2.0), "seeds": 10, "safe_sets": ("box", "hull"),
+                     "n_starts": 4}
+RESULTS = "results_beyond_box.json"
 
 
 def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024, rtol=1e-4, executor=None,
@@ -170,6 +184,38 @@ def safe_set_benchmark(path=None):
     data["exact_over_hull"] = {row["population"]: row["exact_median_ms"] / row["hull_median_ms"]
                                for row in data["rows"]}
     return data
+
+
+def beyond_box_results(path=None):
+    """The committed runs of notebook 05's heavy studies (``benchmarks/bench_beyond_box.py``).
+
+    Returns
+    -------
+    dict
+        ``"t"`` [s] ``(n,)``; ``"areas"``: ``"true"`` and each safe set -> ``(obstacles, n)``
+        [length^2] as :func:`area_over_time` returns them; ``"obstacles"`` (names);
+        ``"tradeoff"``: as :func:`tradeoff` returns it (``"factors"``, per safe set the median
+        fitness, ``"fun"`` and ``"path_length"`` ``{safe_set: (factors, seeds)}``, +inf where
+        a run was not certified); ``"settings"`` (both studies'), ``"seconds"``, and the
+        machine (``"cpu_count"``, ``"load_average_before"``, ...).
+    """
+    from .sampling_planners import find_results, load_results
+
+    data = load_results(find_results(RESULTS) if path is None else path)
+    a, t = data["areas"], data["tradeoff"]
+    inf = lambda rows: np.array([[np.inf if v is None else v for v in r] for r in rows])  # noqa: E731
+    tr = {"factors": np.asarray(t["settings"]["factors"], dtype=float), "fun": {},
+          "path_length": {}}
+    for q in ("fun", "path_length"):
+        for s, rows in t[q].items():
+            tr[q][s] = inf(rows)
+    for s in tr["fun"]:
+        tr[s] = np.median(tr["fun"][s], axis=1)
+    return {"t": np.asarray(a["t"], dtype=float), "obstacles": a["obstacles"],
+            "areas": {k: np.asarray(v, dtype=float) for k, v in a.items()
+                      if k not in ("settings", "t", "obstacles")},
+            "tradeoff": tr, "settings": {"areas": a["settings"], "tradeoff": t["settings"]},
+            **{k: v for k, v in data.items() if k not in ("areas", "tradeoff")}}
 
 
 def minimal_detectable_difference(differences, *, alpha=0.05, power=0.8):

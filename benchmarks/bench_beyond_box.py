@@ -1,0 +1,103 @@
+"""Notebook 05's two heavy studies, run here so that the notebook (and ``make test``) reads them.
+
+1. **Over-coverage over time** (notebook 05 §1): the area of the exact uncertain set and of
+   each safe set (box, hull, exact) for the paper's five obstacles at 141 times on [0, 7] s
+   (:func:`~ellipse_planner.studies.beyond_the_box.area_over_time`, 128 directions, rtol
+   1e-3, the accuracy notebook 02 validates).
+2. **The trade-off as the uncertainty grows** (notebook 05 §4): every obstacle's
+   ``(h, k, theta_bound)`` times 0.5, 1, 1.5 and 2; box against hull, seeds 0-9, the best
+   certified of 4 GA starts per plan (:func:`~ellipse_planner.studies.beyond_the_box.tradeoff`),
+   every seed's fitness and path length.
+
+Both depend only on their inputs and seeds (not on the worker count): the notebook recomputes
+three of the times and the whole factor-1 row live and checks them against this file to the
+bit, so a stale file fails ``make test``.
+
+Run: ``.venv/bin/python benchmarks/bench_beyond_box.py [--workers N]`` (writes
+``benchmarks/results_beyond_box.json``; about 2.5 min on 2 workers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from ellipse_planner import SAFE_SETS, paper_scenario
+from ellipse_planner.studies.beyond_the_box import (AREA_SETTINGS, TRADEOFF_SETTINGS,
+                                                    area_over_time, tradeoff)
+
+HERE = Path(__file__).resolve().parent
+OUT = HERE / "results_beyond_box.json"
+
+
+class _Count:
+    """Progress on stderr: one line per 10 % of the tasks."""
+
+    def __init__(self, total, what):
+        self.total, self.what, self.done, self.t0, self.shown = total, what, 0, time.time(), -1
+
+    def update(self, n=1):
+        self.done += n
+        tenth = 10 * self.done // max(self.total, 1)
+        if tenth != self.shown:
+            self.shown = tenth
+            print(f"  {self.what}: {self.done}/{self.total} in {time.time() - self.t0:.0f} s",
+                  file=sys.stderr, flush=True)
+
+
+def _floats(a):
+    """A nested list with +inf (an uncertified run) as None, for strict JSON."""
+    return [None if not np.isfinite(v) else float(v) for v in np.ravel(a)] if np.ndim(a) == 1 \
+        else [_floats(row) for row in a]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error(f"--workers must be >= 1 (got {args.workers})")
+    sc = paper_scenario()
+    load_before = os.getloadavg()
+    t0 = time.time()
+    with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as ex:
+        t = np.linspace(0.0, AREA_SETTINGS["t_end"], AREA_SETTINGS["n_times"])
+        print(f"areas of {len(sc.obstacles)} obstacles at {t.size} times", file=sys.stderr)
+        areas = area_over_time(sc, t, SAFE_SETS, n_psi=AREA_SETTINGS["n_psi"],
+                               rtol=AREA_SETTINGS["rtol"], executor=ex,
+                               progress=_Count(len(sc.obstacles), "obstacles"))
+        t_areas = time.time() - t0
+        f, seeds = TRADEOFF_SETTINGS["factors"], range(TRADEOFF_SETTINGS["seeds"])
+        sets = TRADEOFF_SETTINGS["safe_sets"]
+        print(f"trade-off: {len(f)} factors x {len(seeds)} seeds x {len(sets)} safe sets, "
+              f"{TRADEOFF_SETTINGS['n_starts']} GA starts each", file=sys.stderr)
+        tr = tradeoff(sc, f, seeds, sets, executor=ex, n_starts=TRADEOFF_SETTINGS["n_starts"],
+                      progress=_Count(len(f) * len(seeds) * len(sets), "plans"))
+    seconds = time.time() - t0
+    out = {"benchmark": "notebook 05: safe-set areas over time and the uncertainty trade-off",
+           "areas": {"settings": AREA_SETTINGS, "t": t.tolist(),
+                     "obstacles": [o.name for o in sc.obstacles],
+                     **{k: v.tolist() for k, v in areas.items()}},
+           "tradeoff": {"settings": {**TRADEOFF_SETTINGS, "factors": list(f)},
+                        "fun": {s: _floats(tr["fun"][s]) for s in sets},
+                        "path_length": {s: _floats(tr["path_length"][s]) for s in sets}},
+           "seconds": {"areas": t_areas, "total": seconds}, "workers": args.workers,
+           "load_average_before": load_before, "load_average_after": os.getloadavg(),
+           "cpu_count": os.cpu_count(), "python": sys.version.split()[0],
+           "numpy": np.__version__, "platform": platform.platform()}
+    OUT.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {OUT.relative_to(HERE.parent)} in {seconds:.0f} s "
+          f"(areas {t_areas:.0f} s, {args.workers} workers)")
+
+
+if __name__ == "__main__":
+    main()
