@@ -15,6 +15,8 @@ from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
 from ellipse_planner.studies.beyond_the_box import (
     minimal_detectable_difference,
     paired_comparison,
+    TRADEOFF_SETTINGS,
+    beyond_box_results,
     safe_set_benchmark,
     tradeoff,
 )
@@ -191,6 +193,28 @@ def test_tradeoff_reuses_known_results_and_keeps_every_seed():
     assert np.allclose(tr["path_length"]["hull"], [[1.5, 1.4]])
     with pytest.raises(ValueError, match="one per seed"):
         tradeoff(SC, (1.0,), range(3), known=known)
+
+
+def test_committed_tradeoff_is_what_the_planner_gives_at_a_factor_the_notebook_does_not_check():
+    """Notebook 05 checks the file's factor-1 row live; here one plan at factor 2 (the
+    largest, where the GA works hardest) and one at 0.5 are planned again and must be the file's
+    to the bit (a stale results_beyond_box.json fails)."""
+    from ellipse_planner import plan
+    from ellipse_planner.robustness import scaled_scenario
+
+    bb = beyond_box_results()
+    tr = bb["tradeoff"]
+    assert tr["fun"]["box"].shape == (len(TRADEOFF_SETTINGS["factors"]), TRADEOFF_SETTINGS["seeds"])
+    assert np.array_equal(tr["box"], np.median(tr["fun"]["box"], axis=1))
+    assert bb["areas"]["box"].shape == (5, bb["t"].size) and bb["t"].size == 141
+    assert np.all(bb["areas"]["box"] > bb["areas"]["hull"])
+    for f, seed, s in ((2.0, 3, "hull"), (0.5, 7, "box")):
+        i = list(tr["factors"]).index(f)
+        r = plan(scaled_scenario(SC, f), rng=seed, safe_set=s,
+                 n_starts=TRADEOFF_SETTINGS["n_starts"])
+        assert r.certified
+        assert float(r.fun) == tr["fun"][s][i, seed], (f, seed, s)
+        assert float(r.path_length) == tr["path_length"][s][i, seed], (f, seed, s)
 
 
 def test_readme_quotes_the_safe_set_benchmark():
