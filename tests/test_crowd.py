@@ -53,6 +53,20 @@ def test_collisions_are_found_between_frames_and_split_moving_from_stopped():
     assert clearance == pytest.approx(10.0 - 4.5 - 0.3)
 
 
+def test_a_contact_that_starts_just_after_the_robot_stopped_counts_as_stopped():
+    """Row i's flag is the segment (t[i-1], t[i]): a person walking into the robot in the
+    first segment after it stopped is a contact while stopped (an average of the two rows'
+    flags called it moving)."""
+    tracks = _walkers()
+    flags = np.array([1.0, 0.0, 1.0])  # (before), (3.0, T) moving, (T, 10) standing
+    # person 2 walks up x = 4.5 at 1 m/s and reaches y = -0.3 at t = 4.7 s; the robot comes
+    # along y = 0 from x = 3.9 (clear of person 1) and stands at (4.5, 0) from T on
+    for arrive, expected in ((4.4, (0, 1)), (4.8, (1, 0))):
+        traj = np.array([[3.0, 3.9, 0.0], [arrive, 4.5, 0.0], [10.0, 4.5, 0.0]])
+        _, moving, stopped = crowd._score(tracks, traj, 0.3, flags)
+        assert (moving, stopped) == expected, arrive
+
+
 def test_episodes_are_seeded_and_keep_their_promises():
     tracks = load_tracks("zara01")
     eps = episodes(tracks, 5, seed=3)
@@ -164,3 +178,17 @@ def test_subgoal_prefers_the_straight_way_and_says_when_nothing_is_free():
     assert np.degrees(np.arctan2(abs(sub[1]), sub[0])) == pytest.approx(25.0)
     sub, free = crowd.subgoal(p, g, 4.0, lambda pts: np.ones(len(pts), dtype=bool))
     assert not free and np.allclose(sub, [4.0, 0.0])
+
+
+def test_subgoal_steps_aside_only_when_every_way_forward_is_blocked():
+    p, g = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    front = lambda pts: np.asarray(pts)[:, 0] > 0.1  # noqa: E731 (everything ahead blocked)
+    sub, free = crowd.subgoal(p, g, 4.0, front)
+    # half the reach, square to the way (90 degrees, the first step aside tried)
+    assert free and np.allclose(sub, [0.0, 2.0], atol=1e-12)
+    left = lambda pts: (np.asarray(pts)[:, 0] > 0.1) | (np.asarray(pts)[:, 1] > 0.1)  # noqa: E731
+    sub, free = crowd.subgoal(p, g, 4.0, left)
+    assert free and np.allclose(sub, [0.0, -2.0], atol=1e-12)
+    # with a free way forward the steps aside are never taken
+    sub, free = crowd.subgoal(p, g, 4.0, lambda pts: np.asarray(pts)[:, 1] > 0.1)
+    assert free and np.allclose(sub, [4.0, 0.0])

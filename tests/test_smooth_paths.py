@@ -616,3 +616,19 @@ def test_refine_iterations_cap_the_seed_stage_and_are_checked(monkeypatch):
                          ((5, 10**6), "at most 100000")):
         with pytest.raises((ValueError, TypeError), match=message):
             plan(SC, rng=1, path=bspline_path(SC), v_max=1.5, refine_iterations=bad)
+
+
+def test_seed_routes_choose_the_routes_tried_and_are_checked():
+    # Only the routes named are tried (a receding horizon leaves out the costly "fine"
+    # lattice); the warm start is not a route one can leave out; bad names say what is wrong.
+    fam = bspline_path(SC)
+    res = plan(SC, rng=1, path=fam, v_max=1.5, strategy="lattice",
+               seed_routes=("shortest", "brisk"))
+    tried = [e["route"] for e in res.seed_routes]
+    assert tried and set(tried) <= {"shortest", "brisk"} and res.certified
+    every = plan(SC, rng=1, path=fam, v_max=1.5, strategy="lattice")
+    assert "direct" in [e["route"] for e in every.seed_routes]
+    with pytest.raises(ValueError, match="unknown route 'finest'.*direct, shortest"):
+        plan(SC, rng=1, path=fam, v_max=1.5, seed_routes=("shortest", "finest"))
+    with pytest.raises(TypeError, match="sequence of route labels"):
+        plan(SC, rng=1, path=fam, v_max=1.5, seed_routes="shortest")

@@ -94,6 +94,10 @@ CONSTANT_LOOKAHEAD = 1.0  # [s] the look-ahead whose uncertainty "constant" hold
 SUBGOAL_SPEED = 0.8  # the sub-goal lies this share of v_max * horizon ahead, at most
 PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded by this
 WARM_SPEED = 0.9  # the warm start keeps to this share of v_max (the refinement aims inside)
+#: The seed routes a step tries (plan's seed_routes): all but "fine", the half-spacing lattice,
+#: whose eight-fold work a 0.4 s step cannot afford; the same on every machine, unlike a
+#: time budget.
+STEP_ROUTES = ("direct", "shortest", "brisk", "wide berth", "another route")
 #: Newton iterations of a step's refinements (the last weight's, each earlier one's): a step
 #: has 0.4 s, and a capped refinement is certified like any other (plan's refine_iterations)
 STEP_ITERATIONS = (40, 40)
@@ -191,7 +195,8 @@ class SmoothPlanner(CrowdPlanner):
         if step.goal_free:  # else no plan can end at the sub-goal: do not search
             try:
                 res = plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length",
-                           x0=x_warm, strategy="lattice", refine_iterations=self.iterations)
+                           x0=x_warm, strategy="lattice", refine_iterations=self.iterations,
+                           seed_routes=STEP_ROUTES)
                 ok = bool(res.certified)
                 route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
             except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan
@@ -316,14 +321,17 @@ def scene_noise(name):
 
 
 def subgoal(position, goal, reach, blocked=None, n_try=(1.0, 0.75, 0.5, 0.25),
-            angles_deg=(0.0, 25.0, -25.0, 50.0, -50.0)):
+            angles_deg=(0.0, 25.0, -25.0, 50.0, -50.0), evade_share=(0.5, 0.25),
+            evade_deg=(90.0, -90.0, 135.0, -135.0, 180.0)):
     """The point to plan to: ``reach`` [m] towards ``goal`` (or the goal, if nearer).
 
     ``blocked(points) -> bool array`` says which candidate points are unusable (inside a
     predicted set late in the look-ahead); the candidates are tried nearest to the straight
     way first: the shares ``n_try`` of ``reach`` along the line, then turned by
-    ``angles_deg``.  Returns ``(point, free)``: the first free one and True, or the first
-    candidate and False if none is free.
+    ``angles_deg``; then, when every one of those is blocked, a step aside or back, as a
+    pedestrian makes way: the shares ``evade_share`` of ``reach`` turned by ``evade_deg``.
+    Returns ``(point, free)``: the first free one and True, or the first candidate and False
+    if none is free.
     """
     p, g = np.asarray(position, dtype=float), np.asarray(goal, dtype=float)
     d = float(np.hypot(*(g - p)))
@@ -331,11 +339,12 @@ def subgoal(position, goal, reach, blocked=None, n_try=(1.0, 0.75, 0.5, 0.25),
         return g, True
     heading = math.atan2(*(g - p)[::-1]) if d > 0 else 0.0
     cands = []
-    for share in n_try:
-        for ang in angles_deg:
-            r = min(d, reach) * share
-            a = heading + math.radians(ang)
-            cands.append(p + r * np.array([math.cos(a), math.sin(a)]))
+    for shares, angles in ((n_try, angles_deg), (evade_share, evade_deg)):
+        for share in shares:
+            for ang in angles:
+                r = min(d, reach) * share
+                a = heading + math.radians(ang)
+                cands.append(p + r * np.array([math.cos(a), math.sin(a)]))
     cands = np.array(cands)
     if blocked is None:
         return cands[0], True
@@ -460,7 +469,11 @@ def _score(tracks, traj, radius, stopped):
         hit = dist < 0
         starts = np.flatnonzero(hit & ~np.r_[False, hit[:-1]])  # contact events
         if starts.size:
-            still = np.interp(0.5 * (ts[starts] + ts[starts + 1]), t, stopped) > 0.5
+            # the executed segment that holds the contact's first interval: row i's flag is
+            # the segment (t[i - 1], t[i]) (an average of neighbouring flags would call a
+            # contact just after a stop "moving")
+            seg = np.searchsorted(t, 0.5 * (ts[starts] + ts[starts + 1]))
+            still = stopped[np.clip(seg, 0, stopped.size - 1)] > 0.5
             stopped_hits += int(still.sum())
             moving_hits += int((~still).sum())
     return clearance, moving_hits, stopped_hits

@@ -121,7 +121,7 @@ def _warm(path, x0, bounds):
 
 
 def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, unproved=None,
-                iterations=(SEED_MAX_ITER, SEED_WARM_ITER)):
+                iterations=(SEED_MAX_ITER, SEED_WARM_ITER), only=None):
     """The warm start (``x0``, if given: refined and certified, and the answer when it is
     certified), then the direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
     :data:`SEED_ROUTES`, each fitted, refined and certified.
@@ -130,7 +130,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     dict per route to ``tried`` (what was tried and how it ended), and ``(cost, x)`` of each
     refined route that did not certify to ``unproved`` (if given).  ``iterations`` caps each
     refinement's Newton iterations: the last weight's and each earlier one's.  No new route starts
-    after ``deadline`` (a ``time.perf_counter()`` value).
+    after ``deadline`` (a ``time.perf_counter()`` value); only the routes labelled in
+    ``only`` are tried (None: all).
     """
     scenario, v_max = problem.scenario, problem.v_max
     obj = objective_at(margin)
@@ -178,7 +179,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
         if found:
             entry["chosen"] = True
             return found[0][2], found[0][3]
-    if obj.cost == "length" and DIRECT_ROUTE is not None:
+    if obj.cost == "length" and DIRECT_ROUTE is not None and (
+            only is None or DIRECT_ROUTE[0] in only):
         label, extra, scale, speed = DIRECT_ROUTE
         try:
             rows = line_seed(obj, v_max=speed * v_top, h=h * scale,
@@ -194,6 +196,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
         if len(found) >= N_SEED_CERTIFIED:
             break
+        if only is not None and label not in only:
+            continue
         v_lat = speed * v_top
         if other and not routes:
             continue
@@ -400,7 +404,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
          max_attempts=3, n_certify=10, safe_set="box", n_starts=1, minimizer="ga",
          cost=None, v_max=None, strategy=None, time_budget=None, progress=None, window=None,
          start=None, start_velocity=None, terminal=None, x0=None, refine_iterations=None,
-         seed=_UNSET, **options):
+         seed_routes=None, seed=_UNSET, **options):
     """Plan a path through the scenario's moving uncertain ellipses (paper §4).
 
     Parameters
@@ -513,6 +517,12 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         receding horizon that replans every fraction of a second caps them lower: a capped
         refinement is certified like any other, and a cap, unlike a time budget, stops at the
         same place on every machine.
+    seed_routes : sequence of str, optional
+        The seed stage's routes to try, by label: ``"direct"`` (:data:`DIRECT_ROUTE`) and
+        those of :data:`SEED_ROUTES` (default all, in that order; the warm start is always
+        tried).  A receding horizon with a deadline leaves out ``"fine"``, the half-spacing
+        lattice, which costs about eight times the others' work; like ``refine_iterations``
+        this bounds the work the same way on every machine.  An unknown label is a ValueError.
     **options
         Passed to the minimizer (for the GA: ``population_size``, ``elite_count``,
         ``crossover_fraction``, ``mutation``, ``max_generations``,
@@ -571,12 +581,25 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         check_count(f"refine_iterations[{i}]", n, 1)
         for i, n in enumerate(pair("refine_iterations", refine_iterations,
                                    "two iteration counts (last, earlier)")))
+    labels = (DIRECT_ROUTE[0],) if DIRECT_ROUTE is not None else ()
+    labels += tuple(r[0] for r in SEED_ROUTES)
+    if seed_routes is None:
+        seed_routes = labels
+    elif isinstance(seed_routes, str) or not all(isinstance(r, str) for r in seed_routes):
+        raise TypeError(f"seed_routes must be a sequence of route labels (got {seed_routes!r})")
+    else:
+        seed_routes = tuple(seed_routes)
+        unknown = [r for r in seed_routes if r not in labels]
+        if unknown:
+            raise ValueError(f"seed_routes: unknown route {unknown[0]!r} (the routes are "
+                             f"{', '.join(labels)})")
     if max(iterations) > MAX_REFINE_ITERATIONS:
         raise ValueError(f"refine_iterations must be at most {MAX_REFINE_ITERATIONS} each "
                          f"(got {refine_iterations!r})")
     run = _Run(problem=problem, fmin=fmin, name=name, options=options, gen=gen,
                n_certify=n_certify, attempts=1 if mode == "paper" else max_attempts,
-               budget=budget, progress=progress, x0=x0, mode=mode, iterations=iterations)
+               budget=budget, progress=progress, x0=x0, mode=mode, iterations=iterations,
+               routes=frozenset(seed_routes))
     best = None  # (not certified, fun), start
     start_funs = []
     for _ in range(n_starts):
@@ -609,6 +632,7 @@ class _Run:
     x0: np.ndarray | None
     mode: str
     iterations: tuple = (SEED_MAX_ITER, SEED_WARM_ITER)  # the seed stage's Newton caps
+    routes: frozenset = None  # the seed routes to try, by label (None: all)
     tried: list = field(default_factory=list)  # every seed route tried, over the starts
     nit: int = 0
     nfev: int = 0
@@ -654,7 +678,8 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
     unproved = []
     if seed_stage:
         chosen, cert = _seed_stage(problem, problem.objective, m, run.gen, run.tried,
-                                   t_start + run.budget, run.x0, unproved, run.iterations)
+                                   t_start + run.budget, run.x0, unproved, run.iterations,
+                                   run.routes)
     if chosen is None and not fallback:
         # no fallback: the cheapest refined route, or the straight segment if none was found
         path = problem.path
