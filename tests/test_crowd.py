@@ -192,3 +192,24 @@ def test_subgoal_steps_aside_only_when_every_way_forward_is_blocked():
     # with a free way forward the steps aside are never taken
     sub, free = crowd.subgoal(p, g, 4.0, lambda pts: np.asarray(pts)[:, 1] > 0.1)
     assert free and np.allclose(sub, [4.0, 0.0])
+
+
+def test_a_robot_inside_a_predicted_set_does_not_search(monkeypatch):
+    # Starting next to the person who stands at (1.5, 2.0): the robot is inside that person's
+    # box now, no plan from here can be certified, and the step says so without a search
+    # (once a search took 1 s to fail on every route at t = 0).
+    calls = []
+    real = crowd.plan
+    monkeypatch.setattr(crowd, "plan", lambda *a, **k: calls.append(1) or real(*a, **k))
+    tracks = _walkers()
+    people, obstacles = crowd.predicted_people(tracks, 1.2, q=0.06, r=1e-4)
+    assert crowd._inside_now(obstacles, (1.6, 2.0)) and not crowd._inside_now(obstacles,
+                                                                               (1.5, 4.5))
+    seen = []
+    real_step = crowd.SmoothPlanner.step
+    monkeypatch.setattr(crowd.SmoothPlanner, "step",
+                        lambda self, step: seen.append(step.start_free) or real_step(self, step))
+    ep = Episode("walkers", 0, 1.2, (1.6, 2.0), (1.6, 5.0), 0.8)
+    res = simulate_crowd(tracks, ep, "ours", noise=(0.06, 1e-4))
+    assert seen and not any(seen) and not calls
+    assert res.fallbacks["stop"] == len(seen) and res.plans[0]["how"] == "stop"

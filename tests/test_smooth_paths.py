@@ -478,6 +478,26 @@ def test_a_crowd_in_metres_plans_through_the_seed_stage():
     assert np.hypot(15, 13) <= res.path_length < 1.02 * np.hypot(15, 13)
 
 
+def test_a_short_hop_in_a_wide_domain_keeps_the_lattice_coarse_enough():
+    # A receding-horizon step to a sub-goal 0.32 m away in a 4.3 m window: the spacing from
+    # the distance alone (5.7 mm) gave 750 x 735 nodes a layer and a 26 s step; the domain's
+    # longer side caps the lattice at LATTICE_MAX_SIDE spacings, and a hop as long as the
+    # domain keeps its distance-scaled spacing.
+    import dataclasses
+
+    from ellipse_planner.refine import LATTICE_H, LATTICE_MAX_SIDE, lattice_spacing
+
+    hop = dataclasses.replace(SC, domain=(-2.0, 2.3, -2.0, 2.2), start=(0.0, 0.0),
+                              goal=(0.32, 0.0))
+    h, dt, _ = lattice_spacing(hop, 1.2)
+    assert h == pytest.approx(4.3 / LATTICE_MAX_SIDE) and 4.3 / h <= LATTICE_MAX_SIDE + 1e-9
+    assert h > LATTICE_H * 0.32 / np.sqrt(2)
+    obj = Objective(hop, bspline_path(hop), margin=0.003)
+    rows = space_time_seed(obj, v_max=1.2)
+    assert rows is not None and np.allclose(rows[-1, 1:], hop.goal)
+    assert lattice_spacing(SC, 1.35)[0] == pytest.approx(LATTICE_H)  # the paper's unchanged
+
+
 def test_lattice_with_more_moves_than_an_int8_holds():
     # r = floor(1.5 * 0.1 / 0.02) = 7: 177 moves, more than int8 back-pointers hold (this
     # raised OverflowError); the route still keeps to the speed limit and off the sets.

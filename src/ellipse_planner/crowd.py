@@ -37,7 +37,9 @@ no plan is certified, the fall-back is, in this order (:data:`FALLBACKS`):
     apart from one while moving.
 
 When every sub-goal candidate lies in a predicted set late in the look-ahead, no plan can end
-there and the search is skipped (``Step.goal_free``).
+there and the search is skipped (``Step.goal_free``); so it is when the robot stands inside a
+predicted set already (``Step.start_free``: a person came closer than the box allows), where
+no plan from here can be certified.
 
 Scores per episode (:class:`CrowdResult`, the keys SocNavBench scores): success (the goal
 within :data:`GOAL_TOLERANCE` before the time limit), collisions with the recorded people
@@ -114,7 +116,9 @@ class Step:
     (:attr:`CrowdPlanner.uncertainty`), and ``scenario`` the step's planning problem: those
     obstacles, from the robot's position to the sub-goal, horizon ``horizon``; ``goal_free``
     is False when every sub-goal candidate lies in a predicted set late in the look-ahead
-    (:func:`subgoal`), so that no plan can end there.
+    (:func:`subgoal`), so that no plan can end there; ``start_free`` is False when the robot's
+    position is inside a predicted set now (local time 0), so that no plan from it can be
+    certified.
     """
 
     t_now: float
@@ -130,6 +134,7 @@ class Step:
     replan_every: float
     robot_radius: float
     gen: np.random.Generator
+    start_free: bool = True
 
 
 @dataclasses.dataclass(frozen=True)
@@ -192,7 +197,7 @@ class SmoothPlanner(CrowdPlanner):
         x_warm = (_refit(self.previous, step.t_now, family, sc, step.v_max)
                   if self.previous is not None else None)
         route, ok = None, False
-        if step.goal_free:  # else no plan can end at the sub-goal: do not search
+        if step.goal_free and step.start_free:  # else no plan can be certified: do not search
             try:
                 res = plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length",
                            x0=x_warm, strategy="lattice", refine_iterations=self.iterations,
@@ -560,7 +565,8 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
         sc = Scenario(obstacles, domain=(lo[0], hi[0], lo[1], hi[1]), start=tuple(pos),
                       goal=tuple(sub), horizon=horizon)
         step = Step(t_now, pos.copy(), vel.copy(), goal, people, obstacles, sc, sub_free,
-                    v_max, horizon, replan_every, robot_radius, gen)
+                    v_max, horizon, replan_every, robot_radius, gen,
+                    start_free=not _inside_now(obstacles, pos))
         t0 = time.perf_counter()
         motion = agent.step(step)
         spent = time.perf_counter() - t0
@@ -632,6 +638,15 @@ def _blocked(obstacles, horizon):
         return out
 
     return blocked
+
+
+def _inside_now(obstacles, point):
+    """Is ``point`` inside one of the predicted sets (the box) at local time 0?"""
+    from .safe_sets import safe_set_value
+
+    p = np.asarray(point, dtype=float)
+    return any(bool(np.any(safe_set_value(o, p[None, None, 0], p[None, None, 1], np.zeros(1))
+                           > 0)) for o in obstacles)
 
 
 def _refit(previous, t_now, family, sc, v_max):

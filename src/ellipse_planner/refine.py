@@ -71,6 +71,10 @@ LATTICE_RADIUS = 3          # stencil radius [nodes]: a move of at most v * dt i
 LATTICE_H = 0.025           # [length] spacing per unit of the start-goal distance / sqrt(2)
 LATTICE_TIME_COST = 1e-3    # [length/s] cost of time on the lattice: no dawdling among ties
 LATTICE_MAX_BYTES = 256 * 2**20  # [bytes] the lattice's peak memory, checked before allocation
+#: [nodes] the lattice's longer side has at most this many spacings: a short hop in a wide
+#: domain (a receding horizon's step to a near sub-goal, 0.3 m in a 4 m window) would
+#: otherwise get a spacing of a few millimetres and half a million nodes a layer
+LATTICE_MAX_SIDE = 150
 _CHUNK = 1 << 21            # (obstacle, node) pairs evaluated at a time
 _BLOCK = 1 << 19            # (layer, node) free flags computed at a time
 
@@ -80,8 +84,8 @@ def lattice_spacing(scenario, v_max, *, h=None, dt=None, max_bytes=LATTICE_MAX_B
     of :func:`space_time_seed`) and its peak memory [bytes].
 
     ``h`` scales with the problem: :data:`LATTICE_H` times the start-goal distance over
-    ``sqrt(2)`` (0.025 on the paper's unit square), coarsened until the lattice fits in
-    ``max_bytes``; ``dt = LATTICE_RADIUS * h / v_max`` (a move spans at most
+    ``sqrt(2)`` (0.025 on the paper's unit square), at least the domain's longer side over
+    :data:`LATTICE_MAX_SIDE`, coarsened until the lattice fits in ``max_bytes``; ``dt = LATTICE_RADIUS * h / v_max`` (a move spans at most
     :data:`LATTICE_RADIUS` spacings).  Raises ValueError when no spacing fits (a domain
     more than about 10^4 times the start-goal distance).
     """
@@ -89,7 +93,8 @@ def lattice_spacing(scenario, v_max, *, h=None, dt=None, max_bytes=LATTICE_MAX_B
     xmin, xmax, ymin, ymax = sc.domain
     dist = float(np.hypot(*(np.asarray(sc.goal) - sc.start)))
     scale = dist / np.sqrt(2.0) if dist > 0 else max(xmax - xmin, ymax - ymin)
-    h = LATTICE_H * scale if h is None else positive("h", h)
+    h = max(LATTICE_H * scale, max(xmax - xmin, ymax - ymin) / LATTICE_MAX_SIDE) if h is None \
+        else positive("h", h)
     for _ in range(64):
         step = LATTICE_RADIUS * h / v_max if dt is None else positive("dt", dt)
         nbytes = _lattice_bytes(sc, h, step, v_max)
