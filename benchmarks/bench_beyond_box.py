@@ -32,8 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from ellipse_planner import SAFE_SETS, paper_scenario
-from ellipse_planner.studies.beyond_the_box import (AREA_SETTINGS, TRADEOFF_SETTINGS,
-                                                    area_over_time, tradeoff)
+from ellipse_planner.studies.beyond_the_box import (
+    AREA_SETTINGS,
+    TRADEOFF_SETTINGS,
+    area_over_time,
+    tradeoff,
+)
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results_beyond_box.json"

@@ -13,10 +13,10 @@ from ellipse_planner import in_uncertain_set, paper_scenario
 from ellipse_planner.paths import resolve_path
 from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
 from ellipse_planner.studies.beyond_the_box import (
-    minimal_detectable_difference,
-    paired_comparison,
     TRADEOFF_SETTINGS,
     beyond_box_results,
+    minimal_detectable_difference,
+    paired_comparison,
     safe_set_benchmark,
     tradeoff,
 )

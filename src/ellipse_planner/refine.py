@@ -85,8 +85,9 @@ def lattice_spacing(scenario, v_max, *, h=None, dt=None, max_bytes=LATTICE_MAX_B
 
     ``h`` scales with the problem: :data:`LATTICE_H` times the start-goal distance over
     ``sqrt(2)`` (0.025 on the paper's unit square), at least the domain's longer side over
-    :data:`LATTICE_MAX_SIDE`, coarsened until the lattice fits in ``max_bytes``; ``dt = LATTICE_RADIUS * h / v_max`` (a move spans at most
-    :data:`LATTICE_RADIUS` spacings).  Raises ValueError when no spacing fits (a domain
+    :data:`LATTICE_MAX_SIDE`, coarsened until the lattice fits in ``max_bytes``;
+    ``dt = LATTICE_RADIUS * h / v_max`` (a move spans at most :data:`LATTICE_RADIUS`
+    spacings).  Raises ValueError when no spacing fits (a domain
     more than about 10^4 times the start-goal distance).
     """
     sc = scenario
