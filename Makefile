@@ -37,6 +37,7 @@ figures: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_objective.py
 	$(BIN)/python benchmarks/compare_optimizers.py
+	$(BIN)/python benchmarks/bench_ga_factors.py
 	$(BIN)/python benchmarks/bench_safe_sets.py
 	$(BIN)/python benchmarks/bench_beyond_box.py
 	$(BIN)/python benchmarks/bench_ompl.py

@@ -157,7 +157,7 @@ def test_a_registered_planner_runs_in_the_loop_and_is_scored(monkeypatch):
     ep = Episode("walkers", 0, 0.6, (0.0, 0.2), (6.0, 0.2), 10.0)
     res = simulate_crowd(_walkers(), ep, "straight", noise=(0.06, 1e-4))
     assert res.success and res.collisions_moving == 1 and res.min_clearance < 0
-    assert res.fallbacks == {"previous": 0, "wait": 0, "stop": 0}
+    assert res.fallbacks == dict.fromkeys(crowd.FALLBACKS, 0)
     with pytest.raises(ValueError, match="already registered"):
         crowd.register_crowd_planner("ours", _Straight)
     monkeypatch.setitem(crowd.CROWD_PLANNERS, "fast", lambda: _Straight(speed=2.0))

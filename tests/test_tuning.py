@@ -141,3 +141,27 @@ def test_ga_panel_runs_its_callback():
     plt.close("all")
     with pytest.raises(ValueError, match="no control"):
         ga_panel(generations=5)
+
+
+def test_committed_factor_study_is_what_plan_gives_for_levels_the_notebook_does_not_recheck():
+    """Notebook 03 replans population 20 and compares its own paper-level runs with the
+    committed study; here a run of three other levels is planned again and must be the
+    file's (a stale results_ga_factors.json fails)."""
+    from ellipse_planner.studies.ga_tuning import (
+        FACTOR_SEEDS,
+        FACTORS,
+        PAPER_GA_OPTIONS,
+        RunRecord,
+        factor_study_results,
+    )
+
+    study, meta = factor_study_results()
+    assert set(study) == {(f, lv) for f, levels in FACTORS.items() for lv in levels}
+    assert all([r.seed for r in runs] == list(FACTOR_SEEDS) for runs in study.values())
+    assert meta["base"] == PAPER_GA_OPTIONS
+    sc = paper_scenario()
+    for (factor, level), seed in ((("crossover_fraction", 0.95), 4), (("elite_count", 1), 11),
+                                  (("mutation", "gaussian"), 17)):
+        got = RunRecord.of(seed, plan(sc, rng=seed, **{**PAPER_GA_OPTIONS, factor: level}))
+        kept = study[factor, level][seed]
+        assert got._replace(seconds=0.0) == kept._replace(seconds=0.0), (factor, level, seed)

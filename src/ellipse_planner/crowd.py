@@ -29,9 +29,12 @@ no plan is certified, the fall-back is, in this order (:data:`FALLBACKS`):
 ``"previous"``
     the previous plan, re-fitted onto the new step's family, if that is certified against
     the *new* prediction;
+``"short"``
+    a plan over :data:`SHORT_LOOKAHEAD` of the look-ahead (half: the predicted sets are
+    smaller there) to a sub-goal within that look-ahead's reach, certified over it;
 ``"wait"``
-    stand still where the robot is, when that is certified against the new prediction (no
-    acceleration limit: braking is immediate);
+    stand still where the robot is, when that is certified against the new prediction over
+    the look-ahead, or else over half of it (no acceleration limit: braking is immediate);
 ``"stop"``
     stand still all the same.  This is not certified; a collision while stopped is counted
     apart from one while moving.
@@ -84,7 +87,7 @@ GOAL_TOLERANCE = 0.2  # [m] the goal is reached within this distance
 CHECK_DT = 0.02  # [s] the executed trajectory's spacing for the collision check
 TRAJECTORY_DT = 0.1  # [s] spacing of the trajectory rows an episode reports
 STOPPED_SPEED = 0.05  # [m/s] below this the robot counts as stopped
-FALLBACKS = ("previous", "wait", "stop")
+FALLBACKS = ("previous", "short", "wait", "stop")
 #: The planners of :func:`simulate_crowd` by name: ``name -> factory() -> CrowdPlanner``
 #: (:func:`register_crowd_planner`).
 CROWD_PLANNERS = {}
@@ -102,7 +105,10 @@ WARM_SPEED = 0.9  # the warm start keeps to this share of v_max (the refinement 
 STEP_ROUTES = ("direct", "shortest", "brisk", "wide berth", "another route")
 #: Newton iterations of a step's refinements (the last weight's, each earlier one's): a step
 #: has 0.4 s, and a capped refinement is certified like any other (plan's refine_iterations)
-STEP_ITERATIONS = (40, 40)
+STEP_ITERATIONS = (25, 25)
+#: The second try of a step whose plan failed: this share of the look-ahead (the predicted
+#: sets are smaller there), to a sub-goal within its reach; "short" among the fall-backs.
+SHORT_LOOKAHEAD = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -191,37 +197,65 @@ class SmoothPlanner(CrowdPlanner):
         self.previous = None  # (t_now, family, x) of the plan being executed
         self.last = {}
 
+    def _plan(self, sc, step, x0):
+        """``(res or None, family)``: the seed stage from the robot to ``sc.goal``."""
+        family = bspline_path(sc, order=self.order, control_points=self.control_points)
+        try:
+            return plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length", x0=x0,
+                        strategy="lattice", refine_iterations=self.iterations,
+                        seed_routes=STEP_ROUTES), family
+        except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan
+            return None, family
+
+    def _wait(self, sc, step):
+        """Standing still where the robot is, if that is certified over ``sc``'s horizon."""
+        here = tuple(step.position)
+        still = dataclasses.replace(sc, start=here, goal=here)
+        fam = bspline_path(still, order=self.order, control_points=self.control_points)
+        m = fam.n_control - 2
+        x = np.r_[[here[0]] * m, [here[1]] * m, [fam.t_goal]]
+        return _certified(still, fam, x, step.v_max)
+
     def step(self, step):
         sc = step.scenario
         family = bspline_path(sc, order=self.order, control_points=self.control_points)
         x_warm = (_refit(self.previous, step.t_now, family, sc, step.v_max)
                   if self.previous is not None else None)
-        route, ok = None, False
+        res, how = None, None
+        self.last = {"route": None, "lookahead": step.horizon}
         if step.goal_free and step.start_free:  # else no plan can be certified: do not search
-            try:
-                res = plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length",
-                           x0=x_warm, strategy="lattice", refine_iterations=self.iterations,
-                           seed_routes=STEP_ROUTES)
-                ok = bool(res.certified)
-                route = next((e["route"] for e in res.seed_routes if e.get("chosen")), None)
-            except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan
-                ok = False
-        self.last = {"route": route}
-        if ok:
-            x, how = np.asarray(res.x, dtype=float), "plan"
-        elif x_warm is not None and _certified(sc, family, x_warm, step.v_max):
+            res, family = self._plan(sc, step, x_warm)
+            if res is not None and res.certified:
+                how = "plan"
+        if how is None and x_warm is not None and _certified(sc, family, x_warm, step.v_max):
             x, how = x_warm, "previous"
-        else:
+        short = SHORT_LOOKAHEAD * step.horizon
+        if how is None and step.start_free and short >= step.replan_every - 1e-9:
+            # the second try: half the look-ahead, where the predicted sets are smaller, to a
+            # sub-goal within its reach (the domain, padded about the first one, holds it)
+            sub, free = subgoal(step.position, step.goal, SUBGOAL_SPEED * step.v_max * short,
+                                _blocked(step.obstacles, short))
+            if free:
+                sc_short = dataclasses.replace(sc, goal=tuple(sub), horizon=short)
+                res, family = self._plan(sc_short, step, None)
+                if res is not None and res.certified:
+                    how = "short"
+                    self.last["lookahead"] = short
+        if how in ("plan", "short"):
+            x = np.asarray(res.x, dtype=float)
+            self.last["route"] = next((e["route"] for e in res.seed_routes if e.get("chosen")),
+                                      None)
+        if how is None:
             self.previous = None
-            here = tuple(step.position)
-            still = dataclasses.replace(sc, start=here, goal=here)
-            fam = bspline_path(still, order=self.order, control_points=self.control_points)
-            m = fam.n_control - 2
-            x = np.r_[[here[0]] * m, [here[1]] * m, [fam.t_goal]]
-            if not _certified(still, fam, x, step.v_max):
-                return None
-            point = np.asarray(here)
-            return Motion(lambda tau: np.repeat(point[None], np.size(tau), 0), "wait", True)
+            for horizon in (step.horizon, short):
+                if horizon >= step.replan_every - 1e-9 and self._wait(
+                        dataclasses.replace(sc, horizon=horizon), step):
+                    self.last["lookahead"] = horizon
+                    point = np.asarray(step.position)
+                    return Motion(lambda tau, p=point: np.repeat(p[None], np.size(tau), 0),
+                                  "wait", True)
+            self.last["lookahead"] = 0.0
+            return None
         self.previous = (step.t_now, family, x)
         return Motion(lambda tau, f=family, x=x: f.positions(x[None], tau)[0], how, True)
 
@@ -622,31 +656,35 @@ def simulate_crowd(scene, episode, planner="ours", *, replan_every=0.4, horizon=
                   "enforce_deadline": bool(enforce_deadline)})
 
 
+def _inside(obstacles, ts, margin):
+    """``inside(points) -> (n,) bool``: inside one of the predicted sets (the box, grown by
+    ``margin`` [m]) at any of the local times ``ts`` [s], all obstacles and times at once."""
+    from .safe_sets import get_safe_set
+
+    ts = np.asarray(ts, dtype=float)
+    grid = get_safe_set("box").grid(obstacles, ts, margin) if obstacles else None
+    o = np.arange(len(obstacles))[:, None, None]
+    ti = np.arange(ts.size)[None, :, None]
+
+    def inside(points):
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        if grid is None:
+            return np.zeros(points.shape[0], dtype=bool)
+        u, v = grid.body(points[None, None, :, 0], points[None, None, :, 1], o, ti)
+        return np.any(grid.values(u, v, o, ti) > 0, axis=(0, 1))
+
+    return inside
+
+
 def _blocked(obstacles, horizon):
-    """``blocked(points)``: inside a predicted set (the box) in the look-ahead's second half,
-    for :func:`subgoal`."""
-    from .safe_sets import safe_set_value
-
-    ts = np.linspace(0.5 * horizon, horizon, 9)
-
-    def blocked(points):
-        points = np.asarray(points, dtype=float)
-        out = np.zeros(points.shape[0], dtype=bool)
-        for o in obstacles:
-            v = safe_set_value(o, points[:, None, 0], points[:, None, 1], ts, margin=0.05)
-            out |= np.any(v > 0, axis=1)
-        return out
-
-    return blocked
+    """``blocked(points)``: inside a predicted set (the box, grown by 0.05 m) in the
+    look-ahead's second half, for :func:`subgoal`."""
+    return _inside(obstacles, np.linspace(0.5 * horizon, horizon, 9), 0.05)
 
 
 def _inside_now(obstacles, point):
     """Is ``point`` inside one of the predicted sets (the box) at local time 0?"""
-    from .safe_sets import safe_set_value
-
-    p = np.asarray(point, dtype=float)
-    return any(bool(np.any(safe_set_value(o, p[None, None, 0], p[None, None, 1], np.zeros(1))
-                           > 0)) for o in obstacles)
+    return bool(_inside(obstacles, [0.0], 0.0)(point)[0])
 
 
 def _refit(previous, t_now, family, sc, v_max):

@@ -45,9 +45,12 @@ __all__ = [
     "PAPER_GA_OPTIONS",
     "TIE_TOLERANCE",
     "TUNED_GA_OPTIONS",
+    "FACTOR_SEEDS",
+    "RunRecord",
     "Summary",
     "WorstCase",
     "exact_set_distance",
+    "factor_study_results",
     "padded_history",
     "pick_best",
     "run_seeds",
@@ -68,6 +71,46 @@ FACTORS = {
     "elite_count": (1, 2, 4),
     "mutation": ("adaptfeasible", "gaussian"),
 }
+
+#: The seeds of the factor study (notebook 03 section 2; ``benchmarks/bench_ga_factors.py``).
+FACTOR_SEEDS = range(20)
+FACTOR_RESULTS = "results_ga_factors.json"
+
+
+class RunRecord(NamedTuple):
+    """What :func:`summarise` and notebook 03 read of one GA run, as the committed factor
+    study (:func:`factor_study_results`) keeps it: the fields of a
+    :class:`~ellipse_planner.planner.PlanResult` of the same names."""
+
+    seed: int
+    fun: float
+    certified: bool
+    nfev: int
+    seconds: float              # [s] the run's own time, on the machine of the committed run
+    sample_collision_free: bool
+
+    @classmethod
+    def of(cls, seed, result):
+        """The record of ``plan(..., rng=seed)``'s ``result``."""
+        return cls(int(seed), float(result.fun), bool(result.certified), int(result.nfev),
+                   float(result.seconds), bool(result.sample_collision_free))
+
+
+def factor_study_results(path=None):
+    """The committed one-factor-at-a-time study (``benchmarks/bench_ga_factors.py``'s JSON):
+    ``(study, meta)`` with ``study[(factor, level)]`` a list of :class:`RunRecord`, one per
+    seed of :data:`FACTOR_SEEDS` (the paper's level of every factor included), and ``meta``
+    the rest of the file (the machine, the load, ``seconds``).  A level is a number or a
+    name, as in :data:`FACTORS`."""
+    from .sampling_planners import find_results, load_results
+
+    data = load_results(find_results(FACTOR_RESULTS) if path is None else path)
+    study = {}
+    for row in data["runs"]:
+        key = (row["factor"], row["level"])
+        study.setdefault(key, []).append(RunRecord(**{f: row[f] for f in RunRecord._fields}))
+    return study, {k: v for k, v in data.items() if k != "runs"}
+
 
 #: Median fitnesses closer than this [length] count as a tie in :func:`pick_best`.
 TIE_TOLERANCE = 1e-3

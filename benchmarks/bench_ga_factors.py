@@ -1,0 +1,79 @@
+"""Notebook 03's factor study, run here so that the notebook (and ``make test``) reads it.
+
+One factor at a time around the paper's GA settings (population 40, MATLAB's defaults):
+every level of :data:`~ellipse_planner.studies.ga_tuning.FACTORS`, the paper's included,
+seeds 0-19 each (:data:`~ellipse_planner.studies.ga_tuning.FACTOR_SEEDS`), every run
+``plan(paper_scenario(), rng=seed, population_size=40, **{factor: level})`` in mode
+``"certified"``.  Each run depends only on its seed, not on the worker count; notebook 03
+recomputes the paper's level and one other level live and stops if this file disagrees, so a
+stale file fails ``make test``.  The runs' times are this machine's, two workers sharing two
+cores.
+
+Run: ``.venv/bin/python benchmarks/bench_ga_factors.py [--workers N]`` (writes
+``benchmarks/results_ga_factors.json``; about a minute on 2 workers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from ellipse_planner import paper_scenario
+from ellipse_planner.studies.ga_tuning import (
+    FACTOR_SEEDS,
+    FACTORS,
+    PAPER_GA_OPTIONS,
+    RunRecord,
+    run_seeds,
+)
+
+HERE = Path(__file__).resolve().parent
+OUT = HERE / "results_ga_factors.json"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error(f"--workers must be >= 1 (got {args.workers})")
+    sc = paper_scenario()
+    load_before = os.getloadavg()
+    t0 = time.time()
+    runs, done = [], {}
+    levels = [(f, lv) for f, lvs in FACTORS.items() for lv in lvs]
+    with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as ex:
+        for i, (factor, level) in enumerate(levels):
+            options = {**PAPER_GA_OPTIONS, factor: level}
+            key = tuple(sorted(options.items()))
+            if key not in done:  # the paper's level of every factor is one batch of runs
+                done[key] = run_seeds(sc, FACTOR_SEEDS, executor=ex, **options)
+            for seed, r in zip(FACTOR_SEEDS, done[key], strict=True):
+                runs.append({"factor": factor, "level": level,
+                             **RunRecord.of(seed, r)._asdict()})
+            print(f"  [{i + 1}/{len(levels)}] {factor} = {level}: "
+                  f"{time.time() - t0:.0f} s", file=sys.stderr, flush=True)
+    seconds = time.time() - t0
+    out = {"benchmark": "notebook 03: the GA's settings, one factor at a time",
+           "seeds": [FACTOR_SEEDS.start, FACTOR_SEEDS.stop - 1], "base": PAPER_GA_OPTIONS,
+           "factors": {f: list(lv) for f, lv in FACTORS.items()}, "runs": runs,
+           "seconds": seconds, "workers": args.workers, "load_average_before": load_before,
+           "load_average_after": os.getloadavg(), "cpu_count": os.cpu_count(),
+           "python": sys.version.split()[0], "numpy": np.__version__,
+           "platform": platform.platform()}
+    OUT.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {OUT.relative_to(HERE.parent)}: {len(runs)} rows ({len(done)} batches of "
+          f"{len(FACTOR_SEEDS)} runs) in {seconds:.0f} s on {args.workers} workers")
+
+
+if __name__ == "__main__":
+    main()
