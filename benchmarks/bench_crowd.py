@@ -68,32 +68,45 @@ def _run(scene, index, planner, settings):
     return row
 
 
+def _metrics(rs, replan_every):
+    """The metrics SocNavBench reports, over the episodes ``rs``."""
+    steps = np.concatenate([r["plan_seconds"] for r in rs]) if rs else np.zeros(0)
+    done = [r for r in rs if r["success"]]
+    return {
+        "episodes": len(rs),
+        "success": sum(r["success"] for r in rs) / len(rs),
+        "episodes_with_moving_collision": sum(r["collisions_moving"] > 0 for r in rs),
+        "collisions_moving": sum(r["collisions_moving"] for r in rs),
+        "collisions_stopped": sum(r["collisions_stopped"] for r in rs),
+        "min_clearance_median": float(np.median([r["min_clearance"] for r in rs])),
+        "time_to_goal_median": (float(np.median([r["time_to_goal"] for r in done]))
+                                if done else None),
+        "path_length_median": (float(np.median([r["path_length"] for r in done]))
+                               if done else None),
+        "plan_seconds_median": float(np.median(steps)) if steps.size else None,
+        "plan_seconds_max": float(np.max(steps)) if steps.size else None,
+        "deadline_met": float(np.mean(steps <= replan_every)) if steps.size else None,
+        "fallbacks": {k: sum(r["fallbacks"].get(k, 0) for r in rs) for k in crowd.FALLBACKS},
+        "steps": int(steps.size),
+        "missed": [[r["scene"], r["episode"]] for r in rs if not r["success"]],
+    }
+
+
 def summarise(rows, replan_every):
     """Per (scene, planner): the metrics SocNavBench reports, over the episodes."""
     out = {}
     for key in sorted({(r["scene"], r["planner"]) for r in rows}):
         rs = [r for r in rows if (r["scene"], r["planner"]) == key]
-        steps = np.concatenate([r["plan_seconds"] for r in rs]) if rs else np.zeros(0)
-        done = [r for r in rs if r["success"]]
-        out[f"{key[0]}/{key[1]}"] = {
-            "scene": key[0], "planner": key[1], "episodes": len(rs),
-            "success": sum(r["success"] for r in rs) / len(rs),
-            "episodes_with_moving_collision": sum(r["collisions_moving"] > 0 for r in rs),
-            "collisions_moving": sum(r["collisions_moving"] for r in rs),
-            "collisions_stopped": sum(r["collisions_stopped"] for r in rs),
-            "min_clearance_median": float(np.median([r["min_clearance"] for r in rs])),
-            "time_to_goal_median": (float(np.median([r["time_to_goal"] for r in done]))
-                                    if done else None),
-            "path_length_median": (float(np.median([r["path_length"] for r in done]))
-                                   if done else None),
-            "plan_seconds_median": float(np.median(steps)) if steps.size else None,
-            "plan_seconds_max": float(np.max(steps)) if steps.size else None,
-            "deadline_met": float(np.mean(steps <= replan_every)) if steps.size else None,
-            "fallbacks": {k: sum(r["fallbacks"].get(k, 0) for r in rs)
-                          for k in crowd.FALLBACKS},
-            "steps": int(steps.size),
-        }
+        out[f"{key[0]}/{key[1]}"] = {"scene": key[0], "planner": key[1],
+                                     **_metrics(rs, replan_every)}
     return out
+
+
+def overall(rows, replan_every):
+    """Per planner, over every scene's episodes."""
+    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    return {p: _metrics([r for r in rows if r["planner"] == p], replan_every)
+            for p in planners}
 
 
 def table(summary):
@@ -111,6 +124,20 @@ def table(summary):
             f"{f(s['time_to_goal_median'], '.1f')} | {f(s['path_length_median'], '.1f')} | "
             f"{f(s['plan_seconds_median'], '.3f')} / {f(s['plan_seconds_max'], '.2f')} | "
             f"{f(s['deadline_met'], '.1%')} |")
+    return "\n".join(lines)
+
+
+def overall_table(ov):
+    lines = ["| planner | success | episodes with a collision while moving | collisions moving / "
+             "stopped | median time to goal [s] | plan time median / max [s] | deadline met |",
+             "|" + "---|" * 7]
+    for p, m in ov.items():
+        ttg = "–" if m["time_to_goal_median"] is None else f"{m['time_to_goal_median']:.1f}"
+        lines.append(f"| {p} | {m['success']:.0%} ({round(m['success'] * m['episodes'])}/"
+                     f"{m['episodes']}) | {m['episodes_with_moving_collision']} | "
+                     f"{m['collisions_moving']} / {m['collisions_stopped']} | {ttg} | "
+                     f"{m['plan_seconds_median']:.3f} / {m['plan_seconds_max']:.2f} | "
+                     f"{m['deadline_met']:.1%} |")
     return "\n".join(lines)
 
 
@@ -159,8 +186,11 @@ def main(argv=None):
                      "v_max": 1.2, "robot_radius": 0.3, "z": 2.0},
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                     "load_before_after": load},
-        "summary": summary}, indent=1) + "\n")
+        "episode_seconds": sum(r["seconds"] for r in rows),
+        "summary": summary, "overall": overall(rows, args.replan_every)}, indent=1) + "\n")
     print(table(summary))
+    print()
+    print(overall_table(overall(rows, args.replan_every)))
 
 
 if __name__ == "__main__":

@@ -277,3 +277,23 @@ def test_readme_quotes_notebook_03s_proved_bound():
     m = _stored_output("03_ga_tuning.ipynb", r"smallest proved bound (\d\.\de-0(\d))")
     quoted = f"(the smallest {m[1][:3]}e-{m[2]})"
     assert quoted in re.sub(r"\s+", " ", README), f"the README should say {quoted!r}"
+
+
+def test_readme_shows_the_committed_crowd_benchmark():
+    """The README's crowd tables are the ones benchmarks/bench_crowd.py prints from its
+    committed JSON, row for row, and that run is the issue's: all five scenes, 20 episodes
+    each, five planners."""
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("bench_crowd", ROOT / "benchmarks" /
+                                                  "bench_crowd.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    data = json.loads((ROOT / "benchmarks" / "results_crowd.json").read_text())
+    assert data["settings"]["episodes"] >= 20 and len(data["settings"]["scenes"]) == 5
+    assert {r["planner"] for r in data["summary"].values()} >= {
+        "ours", "constant", "nominal", "ompl", "social-force"}
+    for line in bench.table(data["summary"]).splitlines() + \
+            bench.overall_table(data["overall"]).splitlines():
+        assert line in README, f"the README lacks the benchmark row {line!r}"

@@ -48,6 +48,24 @@ def test_tracks_and_calibration_panels(episode):
     plt.close(ax.figure)
 
 
+def test_benchmark_bars_are_the_summary_values():
+    row = lambda scene, pl, ok, hit, met: {  # noqa: E731
+        "scene": scene, "planner": pl, "episodes": 4, "success": ok,
+        "episodes_with_moving_collision": hit, "deadline_met": met}
+    summary = {f"{s}/{p}": row(s, p, ok, hit, met) for s, p, ok, hit, met in (
+        ("eth", "ours", 1.0, 0, 0.99), ("eth", "ompl", 0.75, 1, 1.0),
+        ("hotel", "ours", 0.5, 2, 0.9), ("hotel", "ompl", 1.0, 0, None))}
+    axes = CF.plot_crowd_benchmark(summary)
+    heights = [[b.get_height() for b in ax.patches] for ax in axes]
+    # bars by planner, then scene: ours (eth, hotel), then ompl (eth, hotel)
+    assert heights[0] == [1.0, 0.5, 0.75, 1.0]
+    assert heights[1] == [0.0, 0.5, 0.25, 0.0]
+    assert heights[2][:3] == [0.99, 0.9, 1.0] and np.isnan(heights[2][3])
+    assert [t.get_text() for t in axes[-1].get_legend().get_texts()] == ["ours", "ompl"]
+    assert [t.get_text() for t in axes[0].get_xticklabels()] == ["eth", "hotel"]
+    plt.close(axes[0].figure)
+
+
 def test_the_gif_has_a_frame_per_eight_rows_and_stays_small(episode, tmp_path):
     tracks, res = episode
     path = CF.animate_episode(tracks, res, tmp_path / "e.gif", every=8)

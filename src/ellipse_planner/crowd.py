@@ -109,6 +109,7 @@ STEP_ITERATIONS = (25, 25)
 #: The second try of a step whose plan failed: this share of the look-ahead (the predicted
 #: sets are smaller there), to a sub-goal within its reach; "short" among the fall-backs.
 SHORT_LOOKAHEAD = 0.5
+SHORT_ROUTES = STEP_ROUTES  # the seed routes of that second try
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,13 +198,13 @@ class SmoothPlanner(CrowdPlanner):
         self.previous = None  # (t_now, family, x) of the plan being executed
         self.last = {}
 
-    def _plan(self, sc, step, x0):
+    def _plan(self, sc, step, x0, routes=None):
         """``(res or None, family)``: the seed stage from the robot to ``sc.goal``."""
         family = bspline_path(sc, order=self.order, control_points=self.control_points)
         try:
             return plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length", x0=x0,
                         strategy="lattice", refine_iterations=self.iterations,
-                        seed_routes=STEP_ROUTES), family
+                        seed_routes=STEP_ROUTES if routes is None else routes), family
         except ValueError:  # e.g. the sub-goal out of reach at v_max: no plan
             return None, family
 
@@ -237,7 +238,7 @@ class SmoothPlanner(CrowdPlanner):
                                 _blocked(step.obstacles, short))
             if free:
                 sc_short = dataclasses.replace(sc, goal=tuple(sub), horizon=short)
-                res, family = self._plan(sc_short, step, None)
+                res, family = self._plan(sc_short, step, None, SHORT_ROUTES)
                 if res is not None and res.certified:
                     how = "short"
                     self.last["lookahead"] = short

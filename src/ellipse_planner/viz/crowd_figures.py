@@ -11,8 +11,8 @@ from ..crowd import predicted_people
 from ..tracks import Tracks, load_tracks
 from .figures import box_corners
 
-__all__ = ["animate_episode", "plot_calibration", "plot_episode", "plot_tracks",
-           "write_crowd_figures"]
+__all__ = ["animate_episode", "plot_calibration", "plot_crowd_benchmark", "plot_episode",
+           "plot_tracks", "write_crowd_figures"]
 
 
 def _tracks(scene):
@@ -58,6 +58,40 @@ def plot_calibration(results, *, z="2", ax=None):
     ax.set_title(f"Calibration of the z = {z} box, noise fitted on the other scenes")
     ax.legend(fontsize=8, ncol=2, loc="lower right")
     return ax
+
+
+def plot_crowd_benchmark(summary, *, axes=None):
+    """The crowd benchmark's summary (``benchmarks/results_crowd.json``'s ``"summary"``: one
+    row per scene and planner) as grouped bars, one group per scene: the share of episodes
+    that reached the goal, the share with a collision while the robot moved, and the share
+    of steps within the deadline."""
+    import matplotlib.pyplot as plt
+
+    rows = list(summary.values())
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    if axes is None:
+        _, axes = plt.subplots(1, 3, figsize=(14, 3.6), layout="constrained")
+    cell = {(r["scene"], r["planner"]): r for r in rows}
+    width = 0.8 / max(len(planners), 1)
+    x = np.arange(len(scenes))
+    metrics = (("success", "reached the goal", lambda r: r["success"]),
+               ("moving", "episodes with a collision while moving",
+                lambda r: r["episodes_with_moving_collision"] / r["episodes"]),
+               ("deadline", "steps within the 0.4 s deadline",
+                lambda r: r["deadline_met"] if r["deadline_met"] is not None else np.nan))
+    for ax, (_, title, value) in zip(axes, metrics, strict=True):
+        for j, pl in enumerate(planners):
+            v = [value(cell[s, pl]) if (s, pl) in cell else np.nan for s in scenes]
+            ax.bar(x + (j - (len(planners) - 1) / 2) * width, v, width, label=pl)
+        ax.set_xticks(x, scenes, fontsize=8)
+        ax.set_ylim(0, 1.05)
+        ax.set_title(title, fontsize=10)
+        ax.yaxis.set_major_formatter(plt.matplotlib.ticker.PercentFormatter(1.0))
+    n = sorted({r["episodes"] for r in rows})
+    axes[0].set_ylabel(f"share ({'/'.join(map(str, n))} episodes per bar)")
+    axes[-1].legend(fontsize=8, loc="lower right")
+    return axes
 
 
 def _step_obstacles(tracks, result, t_now):
