@@ -14,8 +14,8 @@ busy moment, start and goal 8-14 m apart through the main flow), for every plann
 Every planner gets the same episodes, the same observations, the same filter (noise fitted
 leave one scene out) and the same score (continuous-time collisions with the recorded
 people, moving or stopped; success within the time limit; planning time per step).  The
-settings are simulate_crowd's defaults unless given: replanning every 0.4 s, a 2.4 s
-look-ahead (``--horizon``), v_max 1.2 m/s, robot radius 0.3 m, z = 2.
+settings are simulate_crowd's defaults unless given: replanning every 0.4 s, a 1.6 s
+look-ahead (``--horizon``; the committed run at 2.4 s is ``results_crowd_h2.4.json``), v_max 1.2 m/s, robot radius 0.3 m, z = 2.
 
 Runs go to ``results_crowd.jsonl`` as they finish, one JSON object per (scene, planner,
 episode), without the trajectory; a rerun skips the ones already there (resumable).  The
@@ -102,9 +102,10 @@ def summarise(rows, replan_every):
     return out
 
 
-def overall(rows, replan_every):
-    """Per planner, over every scene's episodes."""
-    planners = list(dict.fromkeys(r["planner"] for r in rows))
+def overall(rows, replan_every, planners=None):
+    """Per planner (in the order of ``planners``), over every scene's episodes."""
+    planners = planners or list(dict.fromkeys(r["planner"] for r in rows))
+    planners = [p for p in planners if any(r["planner"] == p for r in rows)]
     return {p: _metrics([r for r in rows if r["planner"] == p], replan_every)
             for p in planners}
 
@@ -146,7 +147,7 @@ def main(argv=None):
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--scenes", default=",".join(SCENES))
     ap.add_argument("--planners", default=",".join(crowd.CROWD_PLANNERS))
-    ap.add_argument("--horizon", type=float, default=2.4)
+    ap.add_argument("--horizon", type=float, default=crowd.DEFAULT_HORIZON)
     ap.add_argument("--replan-every", type=float, default=0.4)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(HERE / "results_crowd.json"))
@@ -187,10 +188,10 @@ def main(argv=None):
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                     "load_before_after": load},
         "episode_seconds": sum(r["seconds"] for r in rows),
-        "summary": summary, "overall": overall(rows, args.replan_every)}, indent=1) + "\n")
+        "summary": summary, "overall": overall(rows, args.replan_every, planners)}, indent=1) + "\n")
     print(table(summary))
     print()
-    print(overall_table(overall(rows, args.replan_every)))
+    print(overall_table(overall(rows, args.replan_every, planners)))
 
 
 if __name__ == "__main__":

@@ -91,10 +91,12 @@ FALLBACKS = ("previous", "short", "wait", "stop")
 #: The planners of :func:`simulate_crowd` by name: ``name -> factory() -> CrowdPlanner``
 #: (:func:`register_crowd_planner`).
 CROWD_PLANNERS = {}
-#: [s] the look-ahead a step plans over by default.  Not the protocol's 4.8 s: on these
-#: scenes the predicted sigma reaches about 1 m by then, so a person's box is about 2.5 m
-#: from its centre to its side and a crowd's boxes close every way through.
-DEFAULT_HORIZON = 2.4
+#: [s] the look-ahead a step plans over by default: four replanning periods.  Not the
+#: protocol's 4.8 s: on these scenes the predicted sigma reaches about 1 m by then, so a
+#: person's box is about 2.5 m from its centre to its side and a crowd's boxes close every way
+#: through.  At 2.4 s the boxes still engulfed the robot in students001's standing groups
+#: (14 of its 20 benchmark episodes reached the goal, against 18 at 1.6 s; README).
+DEFAULT_HORIZON = 1.6
 CONSTANT_LOOKAHEAD = 1.0  # [s] the look-ahead whose uncertainty "constant" holds for all time
 SUBGOAL_SPEED = 0.8  # the sub-goal lies this share of v_max * horizon ahead, at most
 PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded by this
@@ -435,7 +437,7 @@ class CrowdResult:
                 "trajectory": np.round(self.trajectory, 4).tolist()}
 
 
-def predicted_people(tracks, t_now, *, q, r, z=2.0, horizon=2.4, robot_radius=0.3,
+def predicted_people(tracks, t_now, *, q, r, z=2.0, horizon=DEFAULT_HORIZON, robot_radius=0.3,
                      body=BODY_SEMI_AXES, uncertainty="growing", gen=None, noise=0.0,
                      reach_of=np.inf, position=(0.0, 0.0)):
     """The people of one step: ``(ids, xy, velocities)`` as observed at ``t_now`` [s], and

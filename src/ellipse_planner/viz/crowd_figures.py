@@ -216,7 +216,7 @@ def animate_episode(tracks, result, filename, *, fps=5, dpi=60, every=2):
 def write_crowd_figures(out="figures", *, log=print, scene="zara01", episode=0):
     """``make figures``' crowd files in ``out``: ``fig_crowd_calibration.png`` (the predicted
     box's coverage per look-ahead, noise fitted leave one scene out, z = 2) and
-    ``crowd_episode.gif`` (one closed-loop episode of ``"ours"``, 2.4 s look-ahead, played at
+    ``crowd_episode.gif`` (one closed-loop episode of ``"ours"``, the default look-ahead, played at
     twice its speed).  Each is written to a temporary file and renamed into place; returns
     the episode's :class:`~ellipse_planner.crowd.CrowdResult`."""
     import matplotlib.pyplot as plt
@@ -238,7 +238,7 @@ def write_crowd_figures(out="figures", *, log=print, scene="zara01", episode=0):
     plt.close(ax.figure)
     log(f"wrote {path}")
     ep = episodes(scene, episode + 1)[episode]
-    res = simulate_crowd(scene, ep, "ours", horizon=2.4)
+    res = simulate_crowd(scene, ep, "ours")
     path = out / "crowd_episode.gif"
     write_atomically(path, lambda tmp: animate_episode(scene, res, tmp, fps=5, every=4))
     log(f"wrote {path} ({scene}, episode {episode}: "

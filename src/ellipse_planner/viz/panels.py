@@ -469,12 +469,12 @@ def crowd_panel(**start):
     import ipywidgets as w
     import matplotlib.pyplot as plt
 
-    from ..crowd import CROWD_PLANNERS, episodes, simulate_crowd
+    from ..crowd import CROWD_PLANNERS, DEFAULT_HORIZON, episodes, simulate_crowd
     from ..tracks import SCENES
     from .crowd_figures import plot_episode
 
     p = _controls("crowd_panel", {"moments": 3, "scene": "zara01", "episode": 0,
-                                  "planner": "ours", "z": 2.0, "horizon": 2.4,
+                                  "planner": "ours", "z": 2.0, "horizon": DEFAULT_HORIZON,
                                   "replan_every": 0.4}, start)
     state = {"episodes": {}}  # the simulated episodes by their settings: a redraw is instant
 
