@@ -15,7 +15,8 @@ Every planner gets the same episodes, the same observations, the same filter (no
 leave one scene out) and the same score (continuous-time collisions with the recorded
 people, moving or stopped; success within the time limit; planning time per step).  The
 settings are simulate_crowd's defaults unless given: replanning every 0.4 s, a 1.6 s
-look-ahead (``--horizon``; the committed run at 2.4 s is ``results_crowd_h2.4.json``), v_max 1.2 m/s, robot radius 0.3 m, z = 2.
+look-ahead (``--horizon``; the committed run at 2.4 s is ``results_crowd_h2.4.json``),
+v_max 1.2 m/s, robot radius 0.3 m, z = 2.
 
 Runs go to ``results_crowd.jsonl`` as they finish, one JSON object per (scene, planner,
 episode), without the trajectory; a rerun skips the ones already there (resumable).  The
@@ -188,7 +189,8 @@ def main(argv=None):
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                     "load_before_after": load},
         "episode_seconds": sum(r["seconds"] for r in rows),
-        "summary": summary, "overall": overall(rows, args.replan_every, planners)}, indent=1) + "\n")
+        "summary": summary,
+        "overall": overall(rows, args.replan_every, planners)}, indent=1) + "\n")
     print(table(summary))
     print()
     print(overall_table(overall(rows, args.replan_every, planners)))

@@ -61,8 +61,15 @@ def test_benchmark_bars_are_the_summary_values():
     assert heights[0] == [1.0, 0.5, 0.75, 1.0]
     assert heights[1] == [0.0, 0.5, 0.25, 0.0]
     assert heights[2][:3] == [0.99, 0.9, 1.0] and np.isnan(heights[2][3])
-    assert [t.get_text() for t in axes[-1].get_legend().get_texts()] == ["ours", "ompl"]
+    assert [t.get_text() for t in axes[1].get_legend().get_texts()] == ["ours", "ompl"]
     assert [t.get_text() for t in axes[0].get_xticklabels()] == ["eth", "hotel"]
+    # the deadline's axis is zoomed to where its bars end, and its title says so
+    assert axes[2].get_ylim()[0] == pytest.approx(0.88) and "axis from 88%" in axes[2].get_title()
+    assert axes[0].get_ylim()[0] == 0.0
+    plt.close(axes[0].figure)
+    # the planners in the order asked for
+    axes = CF.plot_crowd_benchmark(summary, planners=["ompl", "ours"])
+    assert [b.get_height() for b in axes[0].patches] == [0.75, 1.0, 1.0, 0.5]
     plt.close(axes[0].figure)
 
 

@@ -60,16 +60,18 @@ def plot_calibration(results, *, z="2", ax=None):
     return ax
 
 
-def plot_crowd_benchmark(summary, *, axes=None):
+def plot_crowd_benchmark(summary, *, planners=None, axes=None):
     """The crowd benchmark's summary (``benchmarks/results_crowd.json``'s ``"summary"``: one
-    row per scene and planner) as grouped bars, one group per scene: the share of episodes
-    that reached the goal, the share with a collision while the robot moved, and the share
-    of steps within the deadline."""
+    row per scene and planner) as grouped bars, one group per scene and one bar per planner
+    (in the order of ``planners``, default as they appear): the share of episodes that
+    reached the goal, the share with a collision while the robot moved, and the share of
+    steps within the deadline (on an axis zoomed to where the bars end)."""
     import matplotlib.pyplot as plt
 
     rows = list(summary.values())
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
-    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    planners = list(planners) if planners is not None else list(
+        dict.fromkeys(r["planner"] for r in rows))
     if axes is None:
         _, axes = plt.subplots(1, 3, figsize=(14, 3.6), layout="constrained")
     cell = {(r["scene"], r["planner"]): r for r in rows}
@@ -80,17 +82,22 @@ def plot_crowd_benchmark(summary, *, axes=None):
                 lambda r: r["episodes_with_moving_collision"] / r["episodes"]),
                ("deadline", "steps within the 0.4 s deadline",
                 lambda r: r["deadline_met"] if r["deadline_met"] is not None else np.nan))
-    for ax, (_, title, value) in zip(axes, metrics, strict=True):
+    for ax, (name, title, value) in zip(axes, metrics, strict=True):
+        low = []
         for j, pl in enumerate(planners):
             v = [value(cell[s, pl]) if (s, pl) in cell else np.nan for s in scenes]
+            low += v
             ax.bar(x + (j - (len(planners) - 1) / 2) * width, v, width, label=pl)
         ax.set_xticks(x, scenes, fontsize=8)
-        ax.set_ylim(0, 1.05)
-        ax.set_title(title, fontsize=10)
+        bottom = 0.0
+        if name == "deadline" and np.isfinite(low).any():
+            bottom = max(0.0, np.floor((np.nanmin(low) - 0.01) * 50) / 50)
+        ax.set_ylim(bottom, 1.0 + 0.05 * (1.0 - bottom))
+        ax.set_title(title if bottom == 0 else f"{title} (axis from {bottom:.0%})", fontsize=10)
         ax.yaxis.set_major_formatter(plt.matplotlib.ticker.PercentFormatter(1.0))
     n = sorted({r["episodes"] for r in rows})
     axes[0].set_ylabel(f"share ({'/'.join(map(str, n))} episodes per bar)")
-    axes[-1].legend(fontsize=8, loc="lower right")
+    axes[1].legend(fontsize=8, loc="upper right")
     return axes
 
 
