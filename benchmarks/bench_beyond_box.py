@@ -19,10 +19,8 @@ Run: ``.venv/bin/python benchmarks/bench_beyond_box.py [--workers N]`` (writes
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import platform
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -38,6 +36,9 @@ from ellipse_planner.studies.beyond_the_box import (
     area_over_time,
     tradeoff,
 )
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _study_run import machine, workers_from  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results_beyond_box.json"
@@ -65,15 +66,11 @@ def _floats(a):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    args = ap.parse_args(argv)
-    if args.workers < 1:
-        ap.error(f"--workers must be >= 1 (got {args.workers})")
+    workers = workers_from(__doc__, argv)
     sc = paper_scenario()
     load_before = os.getloadavg()
     t0 = time.time()
-    with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as ex:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as ex:
         t = np.linspace(0.0, AREA_SETTINGS["t_end"], AREA_SETTINGS["n_times"])
         print(f"areas of {len(sc.obstacles)} obstacles at {t.size} times", file=sys.stderr)
         areas = area_over_time(sc, t, SAFE_SETS, n_psi=AREA_SETTINGS["n_psi"],
@@ -94,13 +91,11 @@ def main(argv=None):
            "tradeoff": {"settings": {**TRADEOFF_SETTINGS, "factors": list(f)},
                         "fun": {s: _floats(tr["fun"][s]) for s in sets},
                         "path_length": {s: _floats(tr["path_length"][s]) for s in sets}},
-           "seconds": {"areas": t_areas, "total": seconds}, "workers": args.workers,
-           "load_average_before": load_before, "load_average_after": os.getloadavg(),
-           "cpu_count": os.cpu_count(), "python": sys.version.split()[0],
-           "numpy": np.__version__, "platform": platform.platform()}
+           "seconds": {"areas": t_areas, "total": seconds}, "workers": workers,
+           **machine(load_before)}
     OUT.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {OUT.relative_to(HERE.parent)} in {seconds:.0f} s "
-          f"(areas {t_areas:.0f} s, {args.workers} workers)")
+          f"(areas {t_areas:.0f} s, {workers} workers)")
 
 
 if __name__ == "__main__":

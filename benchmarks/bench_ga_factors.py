@@ -15,17 +15,13 @@ Run: ``.venv/bin/python benchmarks/bench_ga_factors.py [--workers N]`` (writes
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import platform
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
-
-import numpy as np
 
 from ellipse_planner import paper_scenario
 from ellipse_planner.studies.ga_tuning import (
@@ -36,22 +32,21 @@ from ellipse_planner.studies.ga_tuning import (
     run_seeds,
 )
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _study_run import machine, workers_from  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results_ga_factors.json"
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    args = ap.parse_args(argv)
-    if args.workers < 1:
-        ap.error(f"--workers must be >= 1 (got {args.workers})")
+    workers = workers_from(__doc__, argv)
     sc = paper_scenario()
     load_before = os.getloadavg()
     t0 = time.time()
     runs, done = [], {}
     levels = [(f, lv) for f, lvs in FACTORS.items() for lv in lvs]
-    with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as ex:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as ex:
         for i, (factor, level) in enumerate(levels):
             options = {**PAPER_GA_OPTIONS, factor: level}
             key = tuple(sorted(options.items()))
@@ -66,13 +61,10 @@ def main(argv=None):
     out = {"benchmark": "notebook 03: the GA's settings, one factor at a time",
            "seeds": [FACTOR_SEEDS.start, FACTOR_SEEDS.stop - 1], "base": PAPER_GA_OPTIONS,
            "factors": {f: list(lv) for f, lv in FACTORS.items()}, "runs": runs,
-           "seconds": seconds, "workers": args.workers, "load_average_before": load_before,
-           "load_average_after": os.getloadavg(), "cpu_count": os.cpu_count(),
-           "python": sys.version.split()[0], "numpy": np.__version__,
-           "platform": platform.platform()}
+           "seconds": seconds, "workers": workers, **machine(load_before)}
     OUT.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {OUT.relative_to(HERE.parent)}: {len(runs)} rows ({len(done)} batches of "
-          f"{len(FACTOR_SEEDS)} runs) in {seconds:.0f} s on {args.workers} workers")
+          f"{len(FACTOR_SEEDS)} runs) in {seconds:.0f} s on {workers} workers")
 
 
 if __name__ == "__main__":
