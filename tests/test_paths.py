@@ -52,12 +52,27 @@ def test_a_start_velocity_is_the_velocity_at_t0(order, extra, t0, free, start, v
         x = np.r_[x, data.draw(st.floats(fam.t_min, 10.0))]
     np.testing.assert_array_equal(fam.positions(x[None], [t0])[0, 0], start)
     np.testing.assert_allclose(fam.velocities(x[None], [t0])[0, 0], v0, rtol=1e-9, atol=1e-9)
-    # one-sided finite difference from the right agrees
+    # one-sided finite differences from the right agree, extrapolated to h -> 0: a plain
+    # difference errs by h |p''| / 2, which a short span makes large (t0 = 9, arrival at
+    # 9.0625 s: 0.007 at h = 1e-6), while the velocity itself is exact
     h = 1e-6
-    fd = (fam.positions(x[None], [t0 + h])[0, 0] - np.asarray(start)) / h
-    np.testing.assert_allclose(fd, v0, rtol=0, atol=1e-3 * (1 + np.abs(v0).max()) * n)
+    fd = [(fam.positions(x[None], [t0 + s])[0, 0] - np.asarray(start)) / s for s in (h, h / 2)]
+    np.testing.assert_allclose(2 * fd[1] - fd[0], v0, rtol=0,
+                               atol=1e-3 * (1 + np.abs(v0).max()) * n)
     assert fam.speed_bound(x[None])[0] >= np.hypot(*v0) * (1 - 1e-12)  # Q_0 is v0
     assert not fam.supports_refinement
+
+
+def test_a_start_velocity_holds_on_a_short_span():
+    # The case hypothesis found (a fresh clone's make test): order 4, started at t0 = 9 s,
+    # arriving at 9.0625 s with a control point 2 away; the velocity at t0 is exact.
+    fam = BSplinePath(4, 6, t_goal=10.0, free_arrival=True, t0=9.0, start=(0.0, 0.0),
+                      start_velocity=(0.0, 0.0))
+    x = np.array([0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 9.0625])
+    np.testing.assert_allclose(fam.velocities(x[None], [9.0])[0, 0], 0.0, atol=1e-12)
+    fd = [(fam.positions(x[None], [9.0 + s])[0, 0]) / s for s in (1e-6, 5e-7)]
+    assert abs(fd[0][1]) > 1e-3  # a plain difference sees the curvature
+    np.testing.assert_allclose(2 * fd[1] - fd[0], 0.0, atol=1e-6)
 
 
 def test_a_free_terminal_makes_the_end_a_decision_variable():
