@@ -15,6 +15,7 @@ Run: ``.venv/bin/python benchmarks/bench_ga_factors.py [--workers N]`` (writes
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import sys
@@ -23,7 +24,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
-from ellipse_planner import paper_scenario
+from ellipse_planner import ga, paper_scenario
 from ellipse_planner.studies.ga_tuning import (
     FACTOR_SEEDS,
     FACTORS,
@@ -36,6 +37,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _study_run import machine, workers_from  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
+DEFAULTS = {k: p.default for k, p in inspect.signature(ga.minimize).parameters.items()
+            if p.default is not inspect.Parameter.empty}
 OUT = HERE / "results_ga_factors.json"
 
 
@@ -49,8 +52,10 @@ def main(argv=None):
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as ex:
         for i, (factor, level) in enumerate(levels):
             options = {**PAPER_GA_OPTIONS, factor: level}
-            key = tuple(sorted(options.items()))
-            if key not in done:  # the paper's level of every factor is one batch of runs
+            # the paper's level of every factor is one batch of runs: options at ga.minimize's
+            # defaults do not tell batches apart
+            key = tuple(sorted((k, v) for k, v in options.items() if v != DEFAULTS.get(k)))
+            if key not in done:
                 done[key] = run_seeds(sc, FACTOR_SEEDS, executor=ex, **options)
             for seed, r in zip(FACTOR_SEEDS, done[key], strict=True):
                 runs.append({"factor": factor, "level": level,

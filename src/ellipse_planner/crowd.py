@@ -200,9 +200,11 @@ class SmoothPlanner(CrowdPlanner):
         self.previous = None  # (t_now, family, x) of the plan being executed
         self.last = {}
 
-    def _plan(self, sc, step, x0, routes=None):
-        """``(res or None, family)``: the seed stage from the robot to ``sc.goal``."""
-        family = bspline_path(sc, order=self.order, control_points=self.control_points)
+    def _plan(self, sc, step, x0, routes=None, family=None):
+        """``(res or None, family)``: the seed stage from the robot to ``sc.goal`` (in
+        ``family``, if given: the one built for ``sc``)."""
+        if family is None:
+            family = bspline_path(sc, order=self.order, control_points=self.control_points)
         try:
             return plan(sc, rng=step.gen, path=family, v_max=step.v_max, cost="length", x0=x0,
                         strategy="lattice", refine_iterations=self.iterations,
@@ -227,7 +229,7 @@ class SmoothPlanner(CrowdPlanner):
         res, how = None, None
         self.last = {"route": None, "lookahead": step.horizon}
         if step.goal_free and step.start_free:  # else no plan can be certified: do not search
-            res, family = self._plan(sc, step, x_warm)
+            res, family = self._plan(sc, step, x_warm, family=family)
             if res is not None and res.certified:
                 how = "plan"
         if how is None and x_warm is not None and _certified(sc, family, x_warm, step.v_max):
