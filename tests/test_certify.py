@@ -142,8 +142,44 @@ def test_no_certified_path_has_a_sample_inside_a_changing_set(case):
     t = np.arange(window[0], window[1], 1e-5)
     p = path.positions(x[None], t)[0]
     for o in sc.obstacles:
-        # the oracle: the set's margin function with each time's own bounds
-        assert (safe_set_value(o, p[:, 0], p[:, 1], t, safe_set) <= 0).all(), o.name
+        # the oracle: the set's margin function with each time's own bounds, at every sample
+        assert _inside(o, p, t, safe_set).size == 0, o.name
+
+
+#: The safe sets, each inside the one before it (the hull is the box cut by a polygon, the
+#: exact set the hull cut by the rotation pieces' union: ``ellipse_planner.safe_sets``).
+NESTED = ("box", "hull", "exact")
+
+
+def _inside(obstacle, p, t, safe_set):
+    """The samples ``t`` [s] at which the robot at ``p`` is inside the obstacle's
+    ``safe_set``: its margin function ``> 0``, evaluated where the sets around it say inside.
+
+    The box's margin function costs a few percent of the exact set's per sample; the nesting
+    is checked on every 101st sample, where all three are evaluated.
+    """
+    every = np.arange(0, t.size, 101)
+    vals = [safe_set_value(obstacle, p[every, 0], p[every, 1], t[every], s) for s in NESTED]
+    assert (vals[1] <= vals[0]).all() and (vals[2] <= vals[1]).all(), obstacle.name
+    idx = np.arange(t.size)
+    for s in NESTED[:NESTED.index(safe_set) + 1]:
+        idx = idx[safe_set_value(obstacle, p[idx, 0], p[idx, 1], t[idx], s) > 0]
+    return idx
+
+
+def test_the_oracle_finds_the_samples_inside_each_set():
+    """``_inside`` against the margin function at every sample, on a path through an
+    obstacle: the same samples for every safe set."""
+    sc = paper_scenario()
+    t = np.linspace(0.0, 10.0, 20_001)
+    p = SplinePath.paper().positions(X0[None], t)[0]
+    crossed = set()
+    for o in sc.obstacles:
+        for s in NESTED:
+            full = np.flatnonzero(safe_set_value(o, p[:, 0], p[:, 1], t, s) > 0)
+            assert np.array_equal(_inside(o, p, t, s), full), (o.name, s)
+            crossed |= {s} if full.size else set()
+    assert crossed == set(NESTED)  # X0 enters some obstacle's every safe set
 
 
 def test_certify_proves_any_window():

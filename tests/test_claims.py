@@ -13,6 +13,7 @@ from ellipse_planner import in_uncertain_set, paper_scenario
 from ellipse_planner.paths import resolve_path
 from ellipse_planner.scenario import Obstacle, Scenario, Sinusoid
 from ellipse_planner.studies.beyond_the_box import (
+    STUDY_SETTINGS,
     TRADEOFF_SETTINGS,
     beyond_box_results,
     minimal_detectable_difference,
@@ -195,8 +196,31 @@ def test_tradeoff_reuses_known_results_and_keeps_every_seed():
         tradeoff(SC, (1.0,), range(3), known=known)
 
 
+def test_committed_safe_set_study_is_what_the_planner_gives_at_seeds_the_notebook_does_not_check():
+    """Notebook 05 plans seeds 0 and 1 of its section 2 again; here a hull plan (4 GA starts)
+    and an exact-set plan at other seeds must be the file's (a stale results_beyond_box.json
+    fails), and the file's factor 1 of the trade-off is the study's box and hull."""
+    from ellipse_planner import plan
+
+    bb = beyond_box_results()
+    study, tr = bb["study"], bb["tradeoff"]
+    assert set(study) == set(STUDY_SETTINGS["n_starts"]) == {"box", "hull", "exact"}
+    for s, runs in study.items():
+        assert [r.seed for r in runs] == list(range(STUDY_SETTINGS["seeds"]))
+        assert all(r.certified and r.n_starts == STUDY_SETTINGS["n_starts"][s]
+                   and len(r.start_funs) == r.n_starts and min(r.start_funs) == r.fun
+                   for r in runs), s
+    i = list(tr["factors"]).index(1.0)
+    for s in ("box", "hull"):
+        assert np.array_equal(tr["fun"][s][i], [r.fun for r in study[s]])
+    for seed, s in ((6, "hull"), (9, "exact")):
+        r = plan(SC, rng=seed, safe_set=s, n_starts=STUDY_SETTINGS["n_starts"][s])
+        assert study[s][seed].same_plan(r), (seed, s)
+        assert float(r.fun) == study[s][seed].fun and np.array_equal(r.x, study[s][seed].x)
+
+
 def test_committed_tradeoff_is_what_the_planner_gives_at_a_factor_the_notebook_does_not_check():
-    """Notebook 05 checks the file's factor-1 row live; here one plan at factor 2 (the
+    """Notebook 05 checks seeds of the file's factor-1 row live; here one plan at factor 2 (the
     largest, where the GA works hardest) and one at 0.5 are planned again and must be the file's
     to the bit (a stale results_beyond_box.json fails)."""
     from ellipse_planner import plan

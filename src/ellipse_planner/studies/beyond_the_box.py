@@ -9,13 +9,15 @@ seeds by more than the optimiser's noise, and :func:`minimal_detectable_differen
 difference that test would detect; :func:`safe_set_benchmark` reads the committed
 benchmark of the safe sets' evaluation cost (``benchmarks/results_safe_sets.json``), and
 :func:`beyond_box_results` the committed runs of the two heavy studies
-(``benchmarks/bench_beyond_box.py``: the areas over time and the trade-off, at
-:data:`AREA_SETTINGS` and :data:`TRADEOFF_SETTINGS`).
+(``benchmarks/bench_beyond_box.py``: the areas over time, the safe-set study and the
+trade-off, at :data:`AREA_SETTINGS`, :data:`STUDY_SETTINGS` and :data:`TRADEOFF_SETTINGS`;
+one plan of the study as a :class:`StudyRecord`).
 """
 
 from __future__ import annotations
 
 from functools import partial
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,8 +26,9 @@ from ..robustness import scaled_scenario
 from ..safe_sets import SAFE_SETS, get_safe_set, safe_set_area
 from .ga_tuning import run_seeds
 
-__all__ = ["AREA_SETTINGS", "TRADEOFF_SETTINGS", "area_over_time", "beyond_box_results",
-           "minimal_detectable_difference", "obstacle_areas", "paired_comparison",
+__all__ = ["AREA_SETTINGS", "STUDY_SETTINGS", "StudyRecord", "TRADEOFF_SETTINGS",
+           "area_over_time", "beyond_box_results", "minimal_detectable_difference",
+           "obstacle_areas", "paired_comparison",
            "safe_set_benchmark", "safe_set_study", "study_table", "tradeoff"]
 
 #: Notebook 05 section 1's areas (``benchmarks/bench_beyond_box.py``): ``n_times`` times on
@@ -36,7 +39,60 @@ AREA_SETTINGS = {"t_end": 7.0, "n_times": 141, "n_psi": 128, "rtol": 1e-3}
 #: seeds ``0 .. seeds - 1``, the safe sets compared and the GA starts per plan (section 2's).
 TRADEOFF_SETTINGS = {"factors": (0.5, 1.0, 1.5, 2.0), "seeds": 10, "safe_sets": ("box", "hull"),
                      "n_starts": 4}
+#: Notebook 05 section 2's study: the seeds ``0 .. seeds - 1`` and the GA starts per plan
+#: for each safe set (the exact set's objective costs several times the hull's: one start).
+STUDY_SETTINGS = {"seeds": 10, "n_starts": {"box": 4, "hull": 4, "exact": 1}}
 RESULTS = "results_beyond_box.json"
+
+
+class StudyRecord(NamedTuple):
+    """What notebook 05 and :func:`study_table` read of one plan of the safe-set study, as the
+    committed run (:func:`beyond_box_results`) keeps it: the fields of a
+    :class:`~ellipse_planner.planner.PlanResult` of the same names, and the seed."""
+
+    seed: int
+    certified: bool
+    fun: float
+    path_length: float          # [length]
+    x: np.ndarray               # the path's parameters
+    n_starts: int
+    start_funs: tuple           # each GA start's fitness (+inf where not certified)
+    seconds: float              # [s] the plan's own time, on the machine of the committed run
+
+    @classmethod
+    def of(cls, seed, result):
+        """The record of ``plan(..., rng=seed)``'s ``result``."""
+        return cls(int(seed), bool(result.certified), float(result.fun),
+                   float(result.path_length), np.array(result.x, dtype=float),
+                   int(result.n_starts), tuple(float(f) for f in result.start_funs),
+                   float(result.seconds))
+
+    def row(self):
+        """The record as a JSON row (+inf as None)."""
+        return {"seed": self.seed, "certified": self.certified, "fun": self.fun,
+                "path_length": self.path_length, "x": self.x.tolist(),
+                "n_starts": self.n_starts,
+                "start_funs": [f if np.isfinite(f) else None for f in self.start_funs],
+                "seconds": self.seconds}
+
+    @classmethod
+    def from_row(cls, row):
+        """A JSON row (:meth:`row`) as a record."""
+        return cls(int(row["seed"]), bool(row["certified"]), float(row["fun"]),
+                   float(row["path_length"]), np.array(row["x"], dtype=float),
+                   int(row["n_starts"]),
+                   tuple(np.inf if f is None else float(f) for f in row["start_funs"]),
+                   float(row["seconds"]))
+
+    def same_plan(self, other, rtol=1e-9):
+        """Whether ``other`` (a record or a plan result) is this plan: the same certification,
+        fitness, path length, parameters and start fitnesses to ``rtol``."""
+        other = other if isinstance(other, StudyRecord) else StudyRecord.of(self.seed, other)
+        close = partial(np.allclose, rtol=rtol, atol=0)
+        return (self.certified == other.certified and self.n_starts == other.n_starts
+                and close(self.fun, other.fun) and close(self.path_length, other.path_length)
+                and self.x.shape == other.x.shape and close(self.x, other.x)
+                and close(np.array(self.start_funs), np.array(other.start_funs)))
 
 
 def area_over_time(scenario, t, safe_sets=SAFE_SETS, *, n_psi=1024, rtol=1e-4, executor=None,
@@ -194,9 +250,12 @@ def beyond_box_results(path=None):
     dict
         ``"t"`` [s] ``(n,)``; ``"areas"``: ``"true"`` and each safe set -> ``(obstacles, n)``
         [length^2] as :func:`area_over_time` returns them; ``"obstacles"`` (names);
-        ``"tradeoff"``: as :func:`tradeoff` returns it (``"factors"``, per safe set the median
-        fitness, ``"fun"`` and ``"path_length"`` ``{safe_set: (factors, seeds)}``, +inf where
-        a run was not certified); ``"settings"`` (both studies'), ``"seconds"``, and the
+        ``"study"``: ``{safe_set: [StudyRecord, ...]}``, one per seed of
+        :data:`STUDY_SETTINGS` (section 2; :func:`study_table` reads it as it reads
+        :func:`safe_set_study`'s results); ``"tradeoff"``: as :func:`tradeoff` returns it
+        (``"factors"``, per safe set the median fitness, ``"fun"`` and ``"path_length"``
+        ``{safe_set: (factors, seeds)}``, +inf where a run was not certified); ``"settings"``
+        (the three studies'), ``"seconds"`` (``"areas"``, ``"study"``, ``"total"``), and the
         machine (``"cpu_count"``, ``"load_average_before"``, ...).
     """
     from .sampling_planners import find_results, load_results
@@ -214,8 +273,11 @@ def beyond_box_results(path=None):
     return {"t": np.asarray(a["t"], dtype=float), "obstacles": a["obstacles"],
             "areas": {k: np.asarray(v, dtype=float) for k, v in a.items()
                       if k not in ("settings", "t", "obstacles")},
-            "tradeoff": tr, "settings": {"areas": a["settings"], "tradeoff": t["settings"]},
-            **{k: v for k, v in data.items() if k not in ("areas", "tradeoff")}}
+            "study": {s: [StudyRecord.from_row(r) for r in rows]
+                      for s, rows in data["study"]["runs"].items()},
+            "tradeoff": tr, "settings": {"areas": a["settings"], "study": data["study"]["settings"],
+                                         "tradeoff": t["settings"]},
+            **{k: v for k, v in data.items() if k not in ("areas", "study", "tradeoff")}}
 
 
 def minimal_detectable_difference(differences, *, alpha=0.05, power=0.8):
