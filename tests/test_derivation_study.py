@@ -6,7 +6,11 @@ import pytest
 
 from ellipse_planner import uncertain_box, world_aabb
 from ellipse_planner.scenario import paper_scenario
-from ellipse_planner.studies.box_monte_carlo import box_study, conservativeness_over_time
+from ellipse_planner.studies.box_monte_carlo import (
+    box_study,
+    conservativeness_from_areas,
+    conservativeness_over_time,
+)
 from ellipse_planner.studies.derivation import box_frame_point, paper_box, touching_perturbation
 from ellipse_planner.viz.tables import format_table
 
@@ -48,6 +52,14 @@ def test_box_study_and_time_series():
     hx, hy = world_aabb(e1.a, e1.b, th, e1.h, e1.k, e1.theta_bound)
     np.testing.assert_allclose(series.aabb_area, 4 * hx * hy)
     np.testing.assert_allclose(series.box_ratio * series.exact_area, series.box_area)
+    # Given the exact areas, the same series to the bit (notebook 02 reads them from a file)
+    given = conservativeness_from_areas(e1, t, series.exact_area)
+    for field in series._fields:
+        assert np.array_equal(getattr(given, field), getattr(series, field)), field
+    with pytest.raises(ValueError, match="one area per time"):
+        conservativeness_from_areas(e1, t, series.exact_area[:-1])
+    with pytest.raises(ValueError, match="positive"):
+        conservativeness_from_areas(e1, t, np.r_[series.exact_area[:-1], 0.0])
 
 
 def test_format_table():

@@ -21,6 +21,7 @@ from ..geometry import (
     conservativeness,
     sample_admissible,
     uncertain_box,
+    world_aabb,
 )
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "ConservativenessSeries",
     "box_monte_carlo",
     "box_study",
+    "conservativeness_from_areas",
     "conservativeness_over_time",
 ]
 
@@ -202,3 +204,27 @@ def conservativeness_over_time(obstacle, t, *, n_psi=1024, rtol=1e-4):
         for i, th in enumerate(theta.ravel())
     ]).reshape(t.shape + (5,))
     return ConservativenessSeries(t, *np.moveaxis(rows, -1, 0))
+
+
+def conservativeness_from_areas(obstacle, t, exact_area):
+    """:func:`conservativeness_over_time` with the exact areas given [length^2], one per time
+    of ``t`` [s]: the committed ones of ``benchmarks/bench_beyond_box.py``
+    (:func:`~ellipse_planner.studies.beyond_the_box.beyond_box_results`, 141 times), so that
+    notebook 02 need not compute them again.  The box and the world AABB are closed forms.
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    exact = np.asarray(exact_area, dtype=float)
+    if exact.shape != t.shape:
+        raise ValueError(f"exact_area must have one area per time: shape {t.shape} "
+                         f"(got {exact.shape})")
+    if not np.all(exact > 0):
+        raise ValueError("exact_area must be positive")
+    _, _, theta = obstacle.nominal(t)
+    h, k, tb = (np.broadcast_to(v, t.shape) for v in obstacle.bounds(t))
+    a, b = obstacle.a, obstacle.b
+    box, aabb = np.empty(t.shape), np.empty(t.shape)
+    for i in np.ndindex(t.shape):
+        a_rb, b_rb = uncertain_box(a, b, float(theta[i]), float(h[i]), float(k[i]), float(tb[i]))
+        hx, hy = world_aabb(a, b, float(theta[i]), float(h[i]), float(k[i]), float(tb[i]))
+        box[i], aabb[i] = 4.0 * a_rb * b_rb, 4.0 * hx * hy
+    return ConservativenessSeries(t, box, aabb, exact, box / exact, aabb / exact)
