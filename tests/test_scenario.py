@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ellipse_planner import scenario as scenario_module
@@ -550,6 +550,8 @@ def _any_model(draw):
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(_any_model(), min_size=1, max_size=4), st.booleans())
+@example([Tabulated(t=(0.8125, 1.5625), h=(0.0, 0.0), k=(0.0, 0.0),
+                    theta_bound=(0.09377568764438382, 0.0))], False)  # found by a make test run
 def test_scenario_to_toml_round_trips_every_model(models, shared):
     """Shared models go to [uncertainty], differing ones to each obstacle (bounded ones as
     the obstacle's own keys, the others as [obstacle.uncertainty]); angles read back within
@@ -565,7 +567,9 @@ def test_scenario_to_toml_round_trips_every_model(models, shared):
         assert type(b.uncertainty) is type(o.uncertainty)
         t = np.linspace(-1.0, 12.0, 27)
         for x, y in zip(o.bounds(t), b.bounds(t), strict=True):
-            np.testing.assert_allclose(y, x, rtol=1e-15, atol=0)
+            # between a table's rows the interpolation carries the rows' ulp: relative to
+            # the rows, not to an interpolated value near 0 (0.0078 between 0.094 and 0)
+            np.testing.assert_allclose(y, x, rtol=1e-15, atol=2 * np.spacing(np.max(np.abs(x))))
     assert scenario_to_toml(back) == scenario_to_toml(
         scenario_from_dict(tomllib.loads(scenario_to_toml(back))))
     assert ("[uncertainty]" in text) == (len(set(models)) == 1)
