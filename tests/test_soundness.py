@@ -87,16 +87,25 @@ def oracle_speed(path, x, t):
 
 def oracle_inside(obstacle, p, t, safe_set):
     """Where the samples ``p`` (T, 2) at ``t`` are inside the safe set: the paper's box from
-    its formula, computed here; the hull and exact sets from their margin function."""
+    its formula, computed here; the hull and exact sets from their margin function, evaluated
+    where the box says inside (each is the box cut by polygons, ``ellipse_planner.safe_sets``:
+    the nesting is checked on every 101st sample)."""
+    xc, yc, th = obstacle.nominal(t)
+    h, k, tb = obstacle.bounds(t)
+    a_rb, b_rb = uncertain_box(obstacle.a, obstacle.b, th, h, k, tb)
+    dx, dy = p[:, 0] - xc, p[:, 1] - yc
+    u = dx * np.cos(th) + dy * np.sin(th)
+    v = -dx * np.sin(th) + dy * np.cos(th)
+    inside = (np.abs(u) < a_rb) & (np.abs(v) < b_rb)
     if safe_set == "box":
-        xc, yc, th = obstacle.nominal(t)
-        h, k, tb = obstacle.bounds(t)
-        a_rb, b_rb = uncertain_box(obstacle.a, obstacle.b, th, h, k, tb)
-        dx, dy = p[:, 0] - xc, p[:, 1] - yc
-        u = dx * np.cos(th) + dy * np.sin(th)
-        v = -dx * np.sin(th) + dy * np.cos(th)
-        return (np.abs(u) < a_rb) & (np.abs(v) < b_rb)
-    return safe_set_value(obstacle, p[:, 0], p[:, 1], t, safe_set) > 0
+        return inside
+    every = np.arange(0, t.size, 101)
+    sampled = safe_set_value(obstacle, p[every, 0], p[every, 1], t[every], safe_set) > 0
+    assert not (sampled & ~inside[every]).any(), (obstacle.name, safe_set, "outside the box")
+    idx = np.flatnonzero((np.abs(u) < a_rb + 1e-12) & (np.abs(v) < b_rb + 1e-12))  # rounding
+    inside[:] = False
+    inside[idx] = safe_set_value(obstacle, p[idx, 0], p[idx, 1], t[idx], safe_set) > 0
+    return inside
 
 
 def assert_truly_clear(scenario, path, x, window, safe_set="box", v_max=None, step=2e-5):
