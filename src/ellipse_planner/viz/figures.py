@@ -347,11 +347,21 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
 
     fig.set_dpi(dpi)
     fig.tight_layout()
+    # Blitting: the axes, the ticks, the titles and the trail are drawn once; each frame
+    # draws only what moves on a copy of that background (by z-order, as a full draw would:
+    # the filled ellipses under the lines), a few times faster than a full redraw per frame.
+    moving = sorted([*actual, *boxes, *nominal, dot, stamp], key=lambda a: a.get_zorder())
+    for a in moving:
+        a.set_animated(True)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     images = []
     for i in range(len(times)):
         frame(i)
-        fig.canvas.draw()
-        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]))
+        fig.canvas.restore_region(background)
+        for a in moving:
+            ax.draw_artist(a)
+        images.append(Image.fromarray(np.array(fig.canvas.buffer_rgba())[..., :3]))
     plt.close(fig)
     # One palette for all frames, from a strip of several (so small marks keep their colour).
     strip = np.concatenate([np.asarray(im) for im in images[::max(1, len(images) // 8)]])
