@@ -4,13 +4,18 @@ One factor at a time around the paper's GA settings (population 40, MATLAB's def
 every level of :data:`~ellipse_planner.studies.ga_tuning.FACTORS`, the paper's included,
 seeds 0-19 each (:data:`~ellipse_planner.studies.ga_tuning.FACTOR_SEEDS`), every run
 ``plan(paper_scenario(), rng=seed, population_size=40, **{factor: level})`` in mode
-``"certified"``.  Each run depends only on its seed, not on the worker count; notebook 03
-recomputes the paper's level and one other level live and stops if this file disagrees, so a
-stale file fails ``make test``.  The runs' times are this machine's, two workers sharing two
+``"certified"``.  Then three batches that notebook 03's later sections compare: the
+paper's settings and :data:`~ellipse_planner.studies.ga_tuning.TUNED_GA_OPTIONS` on the
+held-out seeds 100-119 (:data:`~ellipse_planner.studies.ga_tuning.FRESH_SEEDS`), and
+scipy's differential evolution (``minimizer="de"``) on seeds 0-19 at the paper level's
+median evaluation count.  Each run depends only on its seed, not on the worker count;
+notebook 03 recomputes the paper's level, one other level and two seeds of each batch live
+and stops if this file disagrees, and ``tests/test_tuning.py`` replans other runs, so a stale
+file fails ``make test``.  The runs' times are this machine's, two workers sharing two
 cores.
 
 Run: ``.venv/bin/python benchmarks/bench_ga_factors.py [--workers N]`` (writes
-``benchmarks/results_ga_factors.json``; about a minute on 2 workers).
+``benchmarks/results_ga_factors.json``; about 40 s on 2 workers).
 """
 
 from __future__ import annotations
@@ -28,9 +33,12 @@ from ellipse_planner import ga, paper_scenario
 from ellipse_planner.studies.ga_tuning import (
     FACTOR_SEEDS,
     FACTORS,
+    FRESH_SEEDS,
     PAPER_GA_OPTIONS,
+    TUNED_GA_OPTIONS,
     RunRecord,
     run_seeds,
+    summarise,
 )
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -62,11 +70,27 @@ def main(argv=None):
                              **RunRecord.of(seed, r)._asdict()})
             print(f"  [{i + 1}/{len(levels)}] {factor} = {level}: "
                   f"{time.time() - t0:.0f} s", file=sys.stderr, flush=True)
+        study_seconds = time.time() - t0
+        paper = done[tuple(sorted((k, v) for k, v in PAPER_GA_OPTIONS.items()
+                                  if v != DEFAULTS.get(k)))]
+        budget = int(summarise(paper).median_nfev)
+        batches = {"paper fresh": (PAPER_GA_OPTIONS, FRESH_SEEDS),
+                   "tuned fresh": (TUNED_GA_OPTIONS, FRESH_SEEDS),
+                   "de": ({"minimizer": "de", "max_nfev": budget}, FACTOR_SEEDS)}
+        kept = {}
+        for name, (options, seeds) in batches.items():
+            got = run_seeds(sc, seeds, executor=ex, **options)
+            kept[name] = {"options": options, "seeds": [seeds.start, seeds.stop - 1],
+                          "runs": [RunRecord.of(seed, r)._asdict()
+                                   for seed, r in zip(seeds, got, strict=True)]}
+            print(f"  {name}: {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
     seconds = time.time() - t0
     out = {"benchmark": "notebook 03: the GA's settings, one factor at a time",
            "seeds": [FACTOR_SEEDS.start, FACTOR_SEEDS.stop - 1], "base": PAPER_GA_OPTIONS,
            "factors": {f: list(lv) for f, lv in FACTORS.items()}, "runs": runs,
-           "seconds": seconds, "workers": workers, **machine(load_before)}
+           "batches": kept,
+           "seconds": seconds, "study_seconds": study_seconds, "workers": workers,
+           **machine(load_before)}
     OUT.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {OUT.relative_to(HERE.parent)}: {len(runs)} rows ({len(done)} batches of "
           f"{len(FACTOR_SEEDS)} runs) in {seconds:.0f} s on {workers} workers")

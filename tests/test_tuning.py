@@ -165,3 +165,34 @@ def test_committed_factor_study_is_what_plan_gives_for_levels_the_notebook_does_
         got = RunRecord.of(seed, plan(sc, rng=seed, **{**PAPER_GA_OPTIONS, factor: level}))
         kept = study[factor, level][seed]
         assert got._replace(seconds=0.0) == kept._replace(seconds=0.0), (factor, level, seed)
+
+
+def test_committed_batches_are_what_plan_gives_for_seeds_the_notebook_does_not_recheck():
+    """Notebook 03 replans two seeds of each committed batch (the held-out seeds with the
+    paper's and the tuned settings, DE at the paper's budget); here other seeds must be the
+    file's, and DE's budget the paper level's median evaluations."""
+    from ellipse_planner.studies.ga_tuning import (
+        FACTOR_SEEDS,
+        FRESH_SEEDS,
+        PAPER_GA_OPTIONS,
+        TUNED_GA_OPTIONS,
+        RunRecord,
+        factor_study_results,
+        summarise,
+    )
+
+    study, meta = factor_study_results()
+    batches = meta["batches"]
+    assert set(batches) == {"paper fresh", "tuned fresh", "de"}
+    assert batches["paper fresh"]["options"] == PAPER_GA_OPTIONS
+    assert batches["tuned fresh"]["options"] == TUNED_GA_OPTIONS
+    budget = int(summarise(study["population_size", 40]).median_nfev)
+    assert batches["de"]["options"] == {"minimizer": "de", "max_nfev": budget}
+    for name, seeds in (("paper fresh", FRESH_SEEDS), ("tuned fresh", FRESH_SEEDS),
+                        ("de", FACTOR_SEEDS)):
+        assert [r.seed for r in batches[name]["runs"]] == list(seeds), name
+    sc = paper_scenario()
+    for name, i in (("tuned fresh", 13), ("de", 9)):
+        kept = batches[name]["runs"][i]
+        got = RunRecord.of(kept.seed, plan(sc, rng=kept.seed, **batches[name]["options"]))
+        assert got._replace(seconds=0.0) == kept._replace(seconds=0.0), (name, kept.seed)

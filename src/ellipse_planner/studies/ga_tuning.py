@@ -46,6 +46,7 @@ __all__ = [
     "TIE_TOLERANCE",
     "TUNED_GA_OPTIONS",
     "FACTOR_SEEDS",
+    "FRESH_SEEDS",
     "RunRecord",
     "Summary",
     "WorstCase",
@@ -74,6 +75,8 @@ FACTORS = {
 
 #: The seeds of the factor study (notebook 03 section 2; ``benchmarks/bench_ga_factors.py``).
 FACTOR_SEEDS = range(20)
+#: Held-out seeds: notebook 03's paper-against-tuned comparison (section 3).
+FRESH_SEEDS = range(100, 120)
 FACTOR_RESULTS = "results_ga_factors.json"
 
 
@@ -88,20 +91,24 @@ class RunRecord(NamedTuple):
     nfev: int
     seconds: float              # [s] the run's own time, on the machine of the committed run
     sample_collision_free: bool
+    nit: int                    # the minimizer's iterations (GA generations, DE's maxiter)
 
     @classmethod
     def of(cls, seed, result):
         """The record of ``plan(..., rng=seed)``'s ``result``."""
         return cls(int(seed), float(result.fun), bool(result.certified), int(result.nfev),
-                   float(result.seconds), bool(result.sample_collision_free))
+                   float(result.seconds), bool(result.sample_collision_free), int(result.nit))
 
 
 def factor_study_results(path=None):
     """The committed one-factor-at-a-time study (``benchmarks/bench_ga_factors.py``'s JSON):
     ``(study, meta)`` with ``study[(factor, level)]`` a list of :class:`RunRecord`, one per
     seed of :data:`FACTOR_SEEDS` (the paper's level of every factor included), and ``meta``
-    the rest of the file (the machine, the load, ``seconds``).  A level is a number or a
-    name, as in :data:`FACTORS`."""
+    the rest of the file (the machine, the load, ``seconds``), its ``"batches"`` as
+    ``{name: {"options": plan options, "seeds": [...], "runs": [RunRecord, ...]}}``: the
+    paper's and the tuned settings on :data:`FRESH_SEEDS` (``"paper fresh"``, ``"tuned
+    fresh"``) and scipy's DE at the paper level's median evaluations (``"de"``).  A level
+    is a number or a name, as in :data:`FACTORS`."""
     from .sampling_planners import find_results, load_results
 
     data = load_results(find_results(FACTOR_RESULTS) if path is None else path)
@@ -109,7 +116,12 @@ def factor_study_results(path=None):
     for row in data["runs"]:
         key = (row["factor"], row["level"])
         study.setdefault(key, []).append(RunRecord(**{f: row[f] for f in RunRecord._fields}))
-    return study, {k: v for k, v in data.items() if k != "runs"}
+    meta = {k: v for k, v in data.items() if k != "runs"}
+    meta["batches"] = {
+        name: {**b, "runs": [RunRecord(**{f: row[f] for f in RunRecord._fields})
+                             for row in b["runs"]]}
+        for name, b in data.get("batches", {}).items()}
+    return study, meta
 
 
 #: Median fitnesses closer than this [length] count as a tie in :func:`pick_best`.
