@@ -321,3 +321,26 @@ def test_readme_shows_the_committed_crowd_benchmark():
     for line in bench.table(data["summary"]).splitlines() + \
             bench.overall_table(data["overall"]).splitlines():
         assert line in README, f"the README lacks the benchmark row {line!r}"
+
+
+def test_committed_panel_grid_covers_every_setting_through_the_smooth_pipeline():
+    """benchmarks/results_panel_grid.json (issue 23, item 3): every order and control-point
+    count notebook 06's panel offers, certified and without the GA fallback; one setting (the
+    issue's order 6 with 10 control points, which took 64 s through the fallback) is planned
+    again and must be the file's (a stale file fails)."""
+    import json
+
+    from ellipse_planner import plan
+    from ellipse_planner.paths import bspline_path
+    from ellipse_planner.viz.panels import CONTROL_POINTS_RANGE, ORDER_RANGE
+
+    data = json.loads((ROOT / "benchmarks" / "results_panel_grid.json").read_text())
+    rows = {(r["order"], r["control_points"]): r for r in data["rows"]}
+    assert set(rows) == {(o, n) for o in range(ORDER_RANGE[0], ORDER_RANGE[1] + 1)
+                         for n in range(CONTROL_POINTS_RANGE[0], CONTROL_POINTS_RANGE[1] + 1)}
+    assert all(r["certified"] and not r["fallback"] and r["speed_bound"] <= data["v_max"]
+               for r in rows.values())
+    res = plan(SC, rng=data["seed"], path=bspline_path(SC, order=6, control_points=10),
+               v_max=data["v_max"])
+    assert res.certified and not res.fallback
+    assert float(res.path_length) == rows[6, 10]["path_length"]
