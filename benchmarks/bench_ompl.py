@@ -182,9 +182,9 @@ markdown tables).  Expected time on 2 cores: 45 minutes (the run of 2026-12-17, 
 - start-up, box tables and the parent's checks: about 3 s a run on the small scenes, 7 s
   on crowd:200, about 18 minutes; once a scene, :func:`check_broad_phase`, 3 s (paper) to
   10-20 s (crowd:200);
-- ours' planning, median per seed in that run's re-run: 0.5 s (paper), 0.15 s (crossing),
-  2.4 s (narrow gap), 2.2 s (crowd:50) and 6 s (crowd:200, worst 34 s), 2.5 minutes
-  over the 50 runs.
+- ours' planning, median per seed in the re-run of 2026-12-18: 0.24 s (paper), 0.05 s
+  (crossing), 1.1 s (narrow gap), 1.0 s (crowd:50) and 2.8 s (crowd:200, worst 24 s), 3.3
+  minutes for the 50 runs with each process's start-up.
 
 The parent prints its estimate at the start (:func:`estimated_seconds`) and a revised one
 after every seed.  ``--scenes`` picks a subset, ``--seeds N`` changes the count,
@@ -260,10 +260,10 @@ ANYTIME = ("RRTstar", "InformedRRTstar")  # planners that use their whole budget
 ALPHA = 0.05  # significance level of verdict()
 # For the estimate printed at the start only: a worker's start-up and imports [s] (besides
 # its box table and the parent's fine-grid check, each about as long as the parent's set-up
-# of the scene), and ours' plan() per seed, the mean of the gallery run of 2026-12-17 [s].
+# of the scene), and ours' plan() per seed, the mean of the gallery re-run of 2026-12-18 [s].
 RUN_OVERHEAD = 2.0
-OURS_SECONDS = {"paper": 0.6, "gallery:crossing": 0.3, "gallery:narrow-gap": 2.4,
-                "gallery:crowd:50": 2.3, "gallery:crowd:200": 9.4}
+OURS_SECONDS = {"paper": 0.3, "gallery:crossing": 0.1, "gallery:narrow-gap": 1.2,
+                "gallery:crowd:50": 1.1, "gallery:crowd:200": 5.0}
 
 
 class BoxTable:
