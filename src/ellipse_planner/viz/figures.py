@@ -348,8 +348,9 @@ def animate_path(scenario, x, filename, *, fps=8, duration=None, rng=0, dpi=80, 
     fig.set_dpi(dpi)
     fig.tight_layout()
     # Blitting: the axes, the ticks, the titles and the trail are drawn once; each frame
-    # draws only what moves on a copy of that background (by z-order, as a full draw would:
-    # the filled ellipses under the lines), a few times faster than a full redraw per frame.
+    # draws only what moves on a copy of that background, by z-order (the filled ellipses
+    # under the lines, as a full draw has them; the trail, in the background, lies under
+    # them all), a few times faster than a full redraw per frame.
     moving = sorted([*actual, *boxes, *nominal, dot, stamp], key=lambda a: a.get_zorder())
     for a in moving:
         a.set_animated(True)
