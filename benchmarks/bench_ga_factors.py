@@ -4,18 +4,19 @@ One factor at a time around the paper's GA settings (population 40, MATLAB's def
 every level of :data:`~ellipse_planner.studies.ga_tuning.FACTORS`, the paper's included,
 seeds 0-19 each (:data:`~ellipse_planner.studies.ga_tuning.FACTOR_SEEDS`), every run
 ``plan(paper_scenario(), rng=seed, population_size=40, **{factor: level})`` in mode
-``"certified"``.  Then three batches that notebook 03's later sections compare: the
-paper's settings and :data:`~ellipse_planner.studies.ga_tuning.TUNED_GA_OPTIONS` on the
-held-out seeds 100-119 (:data:`~ellipse_planner.studies.ga_tuning.FRESH_SEEDS`), and
-scipy's differential evolution (``minimizer="de"``) on seeds 0-19 at the paper level's
-median evaluation count.  Each run depends only on its seed, not on the worker count;
-notebook 03 recomputes the paper's level, one other level and two seeds of each batch live
-and stops if this file disagrees, and ``tests/test_tuning.py`` replans other runs, so a stale
-file fails ``make test``.  The runs' times are this machine's, two workers sharing two
-cores.
+``"certified"``.  Then the batches that notebook 03's later sections compare: the
+combination of each factor's best level (picked by the notebook's rule,
+:func:`~ellipse_planner.studies.ga_tuning.pick_best`) on seeds 0-19, the paper's settings
+and :data:`~ellipse_planner.studies.ga_tuning.TUNED_GA_OPTIONS` on the held-out seeds
+100-119 (:data:`~ellipse_planner.studies.ga_tuning.FRESH_SEEDS`), and scipy's differential
+evolution (``minimizer="de"``) on seeds 0-19 at the paper level's median evaluation count.
+Each run depends only on its seed, not on the worker count; notebook 03 recomputes the
+paper's level, four seeds of one other level and two seeds of each batch live and stops if
+this file disagrees, and ``tests/test_tuning.py`` replans other runs, so a stale file fails
+``make test``.  The runs' times are this machine's, two workers sharing two cores.
 
 Run: ``.venv/bin/python benchmarks/bench_ga_factors.py [--workers N]`` (writes
-``benchmarks/results_ga_factors.json``; about 40 s on 2 workers).
+``benchmarks/results_ga_factors.json``; 25-45 s on 2 workers, with the machine's speed).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from ellipse_planner.studies.ga_tuning import (
     PAPER_GA_OPTIONS,
     TUNED_GA_OPTIONS,
     RunRecord,
+    pick_best,
     run_seeds,
     summarise,
 )
@@ -77,6 +79,16 @@ def main(argv=None):
         batches = {"paper fresh": (PAPER_GA_OPTIONS, FRESH_SEEDS),
                    "tuned fresh": (TUNED_GA_OPTIONS, FRESH_SEEDS),
                    "de": ({"minimizer": "de", "max_nfev": budget}, FACTOR_SEEDS)}
+        # notebook 03's pick (ga_tuning.pick_best): the best level of each factor, and their
+        # combination when more than one differs from the paper's
+        paper_levels = {f: PAPER_GA_OPTIONS.get(f, DEFAULTS[f]) for f in FACTORS}
+        best = {f: pick_best({lv: summarise([RunRecord(**{k: row[k] for k in RunRecord._fields})
+                                             for row in runs if (row["factor"], row["level"])
+                                             == (f, lv)]) for lv in levels})
+                for f, levels in FACTORS.items()}
+        changes = {f: lv for f, lv in best.items() if lv != paper_levels[f]}
+        if len(changes) > 1:
+            batches["combination"] = ({**PAPER_GA_OPTIONS, **changes}, FACTOR_SEEDS)
         kept = {}
         for name, (options, seeds) in batches.items():
             got = run_seeds(sc, seeds, executor=ex, **options)

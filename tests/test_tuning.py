@@ -144,9 +144,10 @@ def test_ga_panel_runs_its_callback():
 
 
 def test_committed_factor_study_is_what_plan_gives_for_levels_the_notebook_does_not_recheck():
-    """Notebook 03 replans population 20 and compares its own paper-level runs with the
-    committed study; here a run of three other levels is planned again and must be the
-    file's (a stale results_ga_factors.json fails)."""
+    """Notebook 03 replans population 20 on seeds 0-3 and compares its own paper-level runs
+    with the committed study; here a run of three other levels and one later seed of
+    population 20 are planned again and must be the file's (a stale results_ga_factors.json
+    fails)."""
     from ellipse_planner.studies.ga_tuning import (
         FACTOR_SEEDS,
         FACTORS,
@@ -161,7 +162,7 @@ def test_committed_factor_study_is_what_plan_gives_for_levels_the_notebook_does_
     assert meta["base"] == PAPER_GA_OPTIONS
     sc = paper_scenario()
     for (factor, level), seed in ((("crossover_fraction", 0.95), 4), (("elite_count", 1), 11),
-                                  (("mutation", "gaussian"), 17)):
+                                  (("mutation", "gaussian"), 17), (("population_size", 20), 15)):
         got = RunRecord.of(seed, plan(sc, rng=seed, **{**PAPER_GA_OPTIONS, factor: level}))
         kept = study[factor, level][seed]
         assert got._replace(seconds=0.0) == kept._replace(seconds=0.0), (factor, level, seed)
@@ -169,8 +170,9 @@ def test_committed_factor_study_is_what_plan_gives_for_levels_the_notebook_does_
 
 def test_committed_batches_are_what_plan_gives_for_seeds_the_notebook_does_not_recheck():
     """Notebook 03 replans two seeds of each committed batch (the held-out seeds with the
-    paper's and the tuned settings, DE at the paper's budget); here other seeds must be the
-    file's, and DE's budget the paper level's median evaluations."""
+    paper's and the tuned settings, DE at the paper's budget, the combination of the best
+    levels); here other seeds must be the file's, and DE's budget the paper level's median
+    evaluations."""
     from ellipse_planner.studies.ga_tuning import (
         FACTOR_SEEDS,
         FRESH_SEEDS,
@@ -183,16 +185,17 @@ def test_committed_batches_are_what_plan_gives_for_seeds_the_notebook_does_not_r
 
     study, meta = factor_study_results()
     batches = meta["batches"]
-    assert set(batches) == {"paper fresh", "tuned fresh", "de"}
+    assert set(batches) == {"paper fresh", "tuned fresh", "de", "combination"}
+    assert batches["combination"]["options"] == TUNED_GA_OPTIONS  # the notebook's pick
     assert batches["paper fresh"]["options"] == PAPER_GA_OPTIONS
     assert batches["tuned fresh"]["options"] == TUNED_GA_OPTIONS
     budget = int(summarise(study["population_size", 40]).median_nfev)
     assert batches["de"]["options"] == {"minimizer": "de", "max_nfev": budget}
     for name, seeds in (("paper fresh", FRESH_SEEDS), ("tuned fresh", FRESH_SEEDS),
-                        ("de", FACTOR_SEEDS)):
+                        ("de", FACTOR_SEEDS), ("combination", FACTOR_SEEDS)):
         assert [r.seed for r in batches[name]["runs"]] == list(seeds), name
     sc = paper_scenario()
-    for name, i in (("tuned fresh", 13), ("de", 9)):
+    for name, i in (("tuned fresh", 13), ("de", 9), ("combination", 11)):
         kept = batches[name]["runs"][i]
         got = RunRecord.of(kept.seed, plan(sc, rng=kept.seed, **batches[name]["options"]))
         assert got._replace(seconds=0.0) == kept._replace(seconds=0.0), (name, kept.seed)
