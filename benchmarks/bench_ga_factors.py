@@ -36,6 +36,7 @@ from ellipse_planner.studies.ga_tuning import (
     FACTORS,
     FRESH_SEEDS,
     PAPER_GA_OPTIONS,
+    PAPER_LEVELS,
     TUNED_GA_OPTIONS,
     RunRecord,
     pick_best,
@@ -57,7 +58,7 @@ def main(argv=None):
     sc = paper_scenario()
     load_before = os.getloadavg()
     t0 = time.time()
-    runs, done = [], {}
+    runs, done, by_level = [], {}, {}
     levels = [(f, lv) for f, lvs in FACTORS.items() for lv in lvs]
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as ex:
         for i, (factor, level) in enumerate(levels):
@@ -67,26 +68,23 @@ def main(argv=None):
             key = tuple(sorted((k, v) for k, v in options.items() if v != DEFAULTS.get(k)))
             if key not in done:
                 done[key] = run_seeds(sc, FACTOR_SEEDS, executor=ex, **options)
+            by_level[factor, level] = done[key]
             for seed, r in zip(FACTOR_SEEDS, done[key], strict=True):
                 runs.append({"factor": factor, "level": level,
                              **RunRecord.of(seed, r)._asdict()})
             print(f"  [{i + 1}/{len(levels)}] {factor} = {level}: "
                   f"{time.time() - t0:.0f} s", file=sys.stderr, flush=True)
         study_seconds = time.time() - t0
-        paper = done[tuple(sorted((k, v) for k, v in PAPER_GA_OPTIONS.items()
-                                  if v != DEFAULTS.get(k)))]
-        budget = int(summarise(paper).median_nfev)
+        first = next(iter(FACTORS))
+        budget = int(summarise(by_level[first, PAPER_LEVELS[first]]).median_nfev)
         batches = {"paper fresh": (PAPER_GA_OPTIONS, FRESH_SEEDS),
                    "tuned fresh": (TUNED_GA_OPTIONS, FRESH_SEEDS),
                    "de": ({"minimizer": "de", "max_nfev": budget}, FACTOR_SEEDS)}
         # notebook 03's pick (ga_tuning.pick_best): the best level of each factor, and their
         # combination when more than one differs from the paper's
-        paper_levels = {f: PAPER_GA_OPTIONS.get(f, DEFAULTS[f]) for f in FACTORS}
-        best = {f: pick_best({lv: summarise([RunRecord(**{k: row[k] for k in RunRecord._fields})
-                                             for row in runs if (row["factor"], row["level"])
-                                             == (f, lv)]) for lv in levels})
+        best = {f: pick_best({lv: summarise(by_level[f, lv]) for lv in levels})
                 for f, levels in FACTORS.items()}
-        changes = {f: lv for f, lv in best.items() if lv != paper_levels[f]}
+        changes = {f: lv for f, lv in best.items() if lv != PAPER_LEVELS[f]}
         if len(changes) > 1:
             batches["combination"] = ({**PAPER_GA_OPTIONS, **changes}, FACTOR_SEEDS)
         kept = {}

@@ -199,3 +199,11 @@ def test_committed_batches_are_what_plan_gives_for_seeds_the_notebook_does_not_r
         kept = batches[name]["runs"][i]
         got = RunRecord.of(kept.seed, plan(sc, rng=kept.seed, **batches[name]["options"]))
         assert got._replace(seconds=0.0) == kept._replace(seconds=0.0), (name, kept.seed)
+
+
+def test_paper_levels_are_matlabs_defaults_and_the_papers_population():
+    from ellipse_planner.studies.ga_tuning import FACTORS, PAPER_LEVELS
+
+    assert PAPER_LEVELS == {"population_size": 40, "crossover_fraction": 0.8, "elite_count": 2,
+                            "mutation": "adaptfeasible"}
+    assert all(PAPER_LEVELS[f] in levels for f, levels in FACTORS.items())

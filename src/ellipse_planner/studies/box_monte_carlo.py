@@ -223,6 +223,8 @@ def conservativeness_from_areas(obstacle, t, exact_area):
     h, k, tb = (np.broadcast_to(v, t.shape) for v in obstacle.bounds(t))
     a, b = obstacle.a, obstacle.b
     box, aabb = np.empty(t.shape), np.empty(t.shape)
+    # scalar calls, as conservativeness() makes them: the same bits (numpy's SIMD sin and cos
+    # on arrays may differ from the scalar ones in the last place); 141 times cost nothing
     for i in np.ndindex(t.shape):
         a_rb, b_rb = uncertain_box(a, b, float(theta[i]), float(h[i]), float(k[i]), float(tb[i]))
         hx, hy = world_aabb(a, b, float(theta[i]), float(h[i]), float(k[i]), float(tb[i]))

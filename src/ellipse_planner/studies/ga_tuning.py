@@ -31,18 +31,21 @@ with ``minimizer="de"``, so they share its budget rules and its repair step.
 
 from __future__ import annotations
 
+import inspect
 from typing import NamedTuple
 
 import numpy as np
 
 # Moved to the core (issue 20): the run over seeds to the sweep module, the distances to the
 # exact uncertain set to the measuring module.  Kept here under their old names.
+from .. import ga
 from ..measure import WorstCase, exact_set_distance, worst_case_distance
 from ..sweep import run_seeds
 
 __all__ = [
     "FACTORS",
     "PAPER_GA_OPTIONS",
+    "PAPER_LEVELS",
     "TIE_TOLERANCE",
     "TUNED_GA_OPTIONS",
     "FACTOR_SEEDS",
@@ -73,6 +76,11 @@ FACTORS = {
     "mutation": ("adaptfeasible", "gaussian"),
 }
 
+#: The paper's level of every factor of :data:`FACTORS`: :data:`PAPER_GA_OPTIONS`, else
+#: ``ga.minimize``'s default (MATLAB's).
+PAPER_LEVELS = {f: PAPER_GA_OPTIONS.get(f, inspect.signature(ga.minimize).parameters[f].default)
+                for f in FACTORS}
+
 #: The seeds of the factor study (notebook 03 section 2; ``benchmarks/bench_ga_factors.py``).
 FACTOR_SEEDS = range(20)
 #: Held-out seeds: notebook 03's paper-against-tuned comparison (section 3).
@@ -99,6 +107,11 @@ class RunRecord(NamedTuple):
         return cls(int(seed), float(result.fun), bool(result.certified), int(result.nfev),
                    float(result.seconds), bool(result.sample_collision_free), int(result.nit))
 
+    @classmethod
+    def from_row(cls, row):
+        """A record from a row of the committed JSON (its fields, and maybe more keys)."""
+        return cls(**{f: row[f] for f in cls._fields})
+
 
 def factor_study_results(path=None):
     """The committed one-factor-at-a-time study (``benchmarks/bench_ga_factors.py``'s JSON):
@@ -115,11 +128,10 @@ def factor_study_results(path=None):
     study = {}
     for row in data["runs"]:
         key = (row["factor"], row["level"])
-        study.setdefault(key, []).append(RunRecord(**{f: row[f] for f in RunRecord._fields}))
+        study.setdefault(key, []).append(RunRecord.from_row(row))
     meta = {k: v for k, v in data.items() if k != "runs"}
     meta["batches"] = {
-        name: {**b, "runs": [RunRecord(**{f: row[f] for f in RunRecord._fields})
-                             for row in b["runs"]]}
+        name: {**b, "runs": [RunRecord.from_row(row) for row in b["runs"]]}
         for name, b in data.get("batches", {}).items()}
     return study, meta
 
