@@ -1,7 +1,8 @@
 """Parameter sweeps (ellipse_planner.sweep, ``python -m ellipse_planner sweep``): the same
 results as serial ``plan`` calls, resuming, and a Dask LocalCluster that loses a worker.
 
-Every plan uses a tiny GA (population 10, 5 generations), so a plan takes tens of ms."""
+Every plan uses a tiny GA (population 10, 5 generations) on scenes where it certifies at once
+(:data:`SCENE`, the gallery's crossing, and a crowd of four), so a plan takes tens of ms."""
 
 import json
 import os
@@ -26,11 +27,14 @@ from ellipse_planner.sweep import (
 )
 
 TINY = {"population_size": [10], "max_generations": [5]}
+# Not the paper's scene: there half the tiny GA's plans end uncertified, and the repair step's
+# certificates then take ~1 s a plan (8 s for 20), time spent on the planner, not the sweep.
+SCENE = "gallery:crossing"
 TIMEOUT = 120  # [s] no sweep here should take more than a few seconds
 
 
 def small_tasks(seeds=range(3)):
-    return make_tasks(["paper", "gallery:crowd:4:1"], seeds, h=[0.01, 0.02],
+    return make_tasks([SCENE, "gallery:crowd:4:1"], seeds, h=[0.01, 0.02],
                       safe_sets=["box", "hull"], options=TINY)
 
 
@@ -116,7 +120,7 @@ def test_resume_drops_a_line_cut_short(tmp_path):
     tasks = small_tasks(range(1))
     run_sweep(tasks[:3], out)
     text = out.read_bytes()
-    out.write_bytes(text[: text.rfind(b"\n", 0, -1) + 1] + b"paper,0.01,,,box,certif")
+    out.write_bytes(text[: text.rfind(b"\n", 0, -1) + 1] + SCENE.encode() + b",0.01,,,box,certif")
     result = run_sweep(tasks, out)
     assert (result.skipped, result.written) == (2, 6)
     assert_rows_match_serial(read_rows(out), tasks)
@@ -134,9 +138,9 @@ def test_a_failing_plan_is_reported_and_retried(tmp_path):
 
 def test_other_columns_and_bad_scenarios_are_refused(tmp_path):
     out = tmp_path / "sweep.csv"
-    run_sweep(make_tasks(["paper"], [0], options=TINY), out)
+    run_sweep(make_tasks([SCENE], [0], options=TINY), out)
     with pytest.raises(ValueError, match="another sweep's columns"):
-        run_sweep(make_tasks(["paper"], [0]), out)
+        run_sweep(make_tasks([SCENE], [0]), out)
     with pytest.raises(ValueError, match="no such file"):
         run_sweep(make_tasks(["missing.toml"], [0]), tmp_path / "other.csv")
     assert not (tmp_path / "other.csv").exists()  # nothing started
@@ -153,7 +157,7 @@ def test_run_task_builds_its_scenario():
 
 def test_cli_sweep_writes_resumes_and_reports(tmp_path, capsys):
     out = tmp_path / "sweep.csv"
-    argv = ["sweep", "--scenario", "paper", "--seeds", "0-1,3", "--h", "0.01,0.02",
+    argv = ["sweep", "--scenario", SCENE, "--seeds", "0-1,3", "--h", "0.01,0.02",
             "--safe-set", "box,hull", "--population-size", "10", "--max-generations", "5",
             "--workers", "1", "--out", str(out)]
     assert cli.main(argv) == 0
@@ -190,7 +194,7 @@ def test_cli_sweep_bad_arguments(tmp_path, capsys, argv, message):
 
 
 def test_run_seeds_through_a_process_pool_is_serial_run_seeds():
-    sc = scenario_from_spec("paper")
+    sc = scenario_from_spec(SCENE)
     with ProcessPoolExecutor(max_workers=2) as pool:
         parallel = run_seeds(sc, range(4), executor=pool, population_size=10, max_generations=5)
     for a, b in zip(parallel, run_seeds(sc, range(4), population_size=10, max_generations=5),
@@ -220,7 +224,7 @@ def dask_client():
 @pytest.mark.slow
 def test_dask_sweep_survives_a_killed_worker(dask_client, tmp_path):
     out = tmp_path / "sweep.csv"
-    tasks = make_tasks(["paper", "gallery:crowd:4:1"], range(3), safe_sets=["box", "hull"],
+    tasks = make_tasks([SCENE, "gallery:crowd:4:1"], range(3), safe_sets=["box", "hull"],
                        options=TINY)
     pids = dask_client.run(os.getpid)  # worker address -> process id
     victim = sorted(pids.values())[0]

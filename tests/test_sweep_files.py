@@ -2,7 +2,8 @@
 their line, or dropped and redone when asked; one writer per file; a file that is refused is
 left as it was; a killed sweep leaves no worker behind; a bad scheduler is one line.
 
-Every plan uses a tiny GA (population 10, 5 generations): tens of ms each."""
+Every plan uses a tiny GA (population 10, 5 generations) on the gallery's crossing, where it
+certifies at once: tens of ms each."""
 
 import csv
 import fcntl
@@ -20,7 +21,8 @@ from ellipse_planner import cli, sweep
 from ellipse_planner.sweep import INPUT_COLUMNS, make_tasks, read_rows, run_sweep
 
 TINY = {"population_size": [10], "max_generations": [5]}
-TASKS = make_tasks(["paper"], range(4), options=TINY)
+SCENE = "gallery:crossing"  # on the paper's scene half the tiny plans need ~1 s of repair
+TASKS = make_tasks([SCENE], range(4), options=TINY)
 KEYS = [*INPUT_COLUMNS, "max_generations", "population_size"]
 
 
@@ -108,8 +110,8 @@ def test_redo_bad_drops_the_bad_rows_and_runs_their_plans_once(tmp_path, kind):
 def test_cli_reports_a_bad_row_in_one_line_with_exit_2(tmp_path, capsys):
     out = _good_file(tmp_path)
     before = _corrupt("not a number", out)
-    argv = ["sweep", "--out", str(out), "--seeds", "0-3", "--population-size", "10",
-            "--max-generations", "5", "--workers", "1"]
+    argv = ["sweep", "--scenario", SCENE, "--out", str(out), "--seeds", "0-3",
+            "--population-size", "10", "--max-generations", "5", "--workers", "1"]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "sweep.csv:4: bad row" in err[0]
@@ -128,16 +130,17 @@ def test_a_second_writer_is_refused_and_changes_nothing(tmp_path):
     with open(out, "rb") as held:
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running sweep holds it
         with pytest.raises(ValueError, match="another sweep is writing to it"):
-            run_sweep(make_tasks(["paper"], range(8), options=TINY), out)
+            run_sweep(make_tasks([SCENE], range(8), options=TINY), out)
     assert out.read_bytes() == before
-    assert run_sweep(make_tasks(["paper"], range(8), options=TINY), out).written == 4
+    assert run_sweep(make_tasks([SCENE], range(8), options=TINY), out).written == 4
 
 
 def test_two_sweeps_started_at_once_write_every_plan_exactly_once(tmp_path):
     # Before: both said "8 rows written"; the file held a fragment and a duplicate.
     out = tmp_path / "both.csv"
-    argv = [sys.executable, "-m", "ellipse_planner", "sweep", "--out", str(out), "--seeds",
-            "0-7", "--population-size", "10", "--max-generations", "5", "--workers", "1"]
+    argv = [sys.executable, "-m", "ellipse_planner", "sweep", "--scenario", SCENE, "--out",
+            str(out), "--seeds", "0-7", "--population-size", "10", "--max-generations", "5",
+            "--workers", "1"]
     procs = [subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for _ in range(2)]
     outs = [p.communicate(timeout=300) for p in procs]
@@ -188,8 +191,8 @@ def test_out_must_be_a_regular_file(tmp_path, target, capsys):
 def test_minus_zero_is_the_same_plan_as_zero(tmp_path):
     # Before: --h -0 and --h 0 made two rows for one plan.
     out = tmp_path / "z.csv"
-    assert run_sweep(make_tasks(["paper"], [0], h=[-0.0], options=TINY), out).written == 1
-    again = run_sweep(make_tasks(["paper"], [0], h=[0.0], options=TINY), out)
+    assert run_sweep(make_tasks([SCENE], [0], h=[-0.0], options=TINY), out).written == 1
+    again = run_sweep(make_tasks([SCENE], [0], h=[0.0], options=TINY), out)
     assert (again.skipped, again.written) == (1, 0)
     assert [r["h"] for r in read_rows(out)] == ["0.0"]
 
