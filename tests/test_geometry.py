@@ -97,6 +97,28 @@ def test_ellipse_extent_against_dense_grid(lo, hi, expect):
         assert got == pytest.approx(expect)
 
 
+def test_extent_pieces_are_ellipse_extent_bit_for_bit():
+    # The exact safe set's pieces share their ends, and ellipse_extent_pieces computes each
+    # end once: the same bits as ellipse_extent on every piece, per-time edges included.
+    from ellipse_planner.geometry import ellipse_extent_pieces
+    from ellipse_planner.safe_sets import _rotation_edges
+
+    rng = np.random.default_rng(5)
+    alpha = 2.0 * np.pi * np.arange(16) / 32
+    for bound in (0.0, 5e-324, 0.3, 1.6, 3.5, rng.uniform(0.0, 4.0, 40)):
+        a, b = rng.uniform(0.01, 2.0, 2)
+        shift = rng.uniform(-7.0, 7.0, np.shape(bound) + (1,))  # pieces anywhere
+        edges = _rotation_edges(bound, 8) + shift
+        got = ellipse_extent_pieces(a, b, alpha, edges)
+        want = ellipse_extent(a, b, alpha - edges[..., 1:, None], alpha - edges[..., :-1, None])
+        assert got.shape == want.shape == edges.shape[:-1] + (8, 16)
+        assert np.array_equal(got, want), bound
+    with pytest.raises(ValueError, match="non-decreasing"):
+        ellipse_extent_pieces(1.0, 0.5, alpha, np.array([0.2, 0.1]))
+    with pytest.raises(ValueError, match="finite"):
+        ellipse_extent_pieces(1.0, 0.5, alpha, np.array([0.0, np.inf]))
+
+
 # --- brute force ----------------------------------------------------------------------------
 
 

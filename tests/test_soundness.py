@@ -320,14 +320,24 @@ def _case(draw):
     return sc, path, x, draw(st.sampled_from(["box", "hull", "exact"]))
 
 
+CASE_WORK = 250_000  # certify's max_evaluations for the random cases below
+
+
 @settings(max_examples=150, deadline=None)
 @given(_case())
 def test_no_certified_path_of_any_family_enters_a_set_by_scipy(case):
     sc, path, x, safe_set = case
     t_first = float(path.t0 if isinstance(path, BSplinePath) else path.knots[0])
     v_max = 1e9 if isinstance(path, SplinePath) else 50.0
-    c = certify(sc, x, path=path, safe_set=safe_set, v_max=v_max)
+    # An eighth of certify's default work: in 600 draws (hypothesis seeds 11-14) the 38
+    # certified paths took at most 65 854 evaluations, and the slowest draws were failures
+    # that run the proof of the *earliest* collision to 2 million (one draw of an unclamped
+    # spline with a 1e-3 knot gap, against the exact set under growing uncertainty: 140 s
+    # in make test).  Past this budget the result is "work limit", never "certified".
+    c = certify(sc, x, path=path, safe_set=safe_set, v_max=v_max, max_evaluations=CASE_WORK)
     if not c.certified:
+        assert c.reason in ("collision", "unresolved", "work limit", "speed limit"), c
+        assert c.evaluations <= CASE_WORK
         return
     assert_truly_clear(sc, path, x, (t_first, sc.horizon), safe_set, v_max=v_max, step=1e-4)
 

@@ -36,6 +36,7 @@ __all__ = [
     "body_frame",
     "conservativeness",
     "ellipse_extent",
+    "ellipse_extent_pieces",
     "ellipse_points",
     "in_uncertain_set",
     "sample_admissible",
@@ -90,6 +91,43 @@ def ellipse_extent(a, b, lo, hi):
     best = np.where(has_zero, np.maximum(best, a * a), best)
     best = np.where(has_half, np.maximum(best, b * b), best)
     return _scalar(np.sqrt(best))
+
+
+def ellipse_extent_pieces(a, b, alpha, edges):
+    """:func:`ellipse_extent` along body angles ``alpha`` for the rotation pieces between
+    consecutive ``edges``: ``ellipse_extent(a, b, alpha - edges[j + 1], alpha - edges[j])``
+    for every piece ``j``, the same bits, with each edge's half-width computed once instead
+    of twice (the exact safe set's pieces share their ends).
+
+    Parameters
+    ----------
+    a, b : float
+        Semi-axes, >= 0.
+    alpha : array_like (K,)
+        Body angles [rad].
+    edges : array_like (..., J + 1)
+        Non-decreasing rotation edges [rad] along the last axis, finite.
+
+    Returns
+    -------
+    ndarray (..., J, K)
+    """
+    a = nonneg("a", a)
+    b = nonneg("b", b)
+    edges = finite("edges", edges)
+    alpha = finite("alpha", alpha)
+    if (np.diff(edges, axis=-1) < 0).any():
+        raise ValueError("edges must be non-decreasing along their last axis")
+    d = alpha - edges[..., None]  # (..., J + 1, K): the pieces' lo are d[1:], their hi d[:-1]
+    g2 = (a * np.cos(d)) ** 2 + (b * np.sin(d)) ** 2
+    best = np.maximum(g2[..., 1:, :], g2[..., :-1, :])
+    q = d / np.pi
+    has_zero = np.ceil(q[..., 1:, :]) <= np.floor(q[..., :-1, :])
+    q = (d - HALF_PI) / np.pi
+    has_half = np.ceil(q[..., 1:, :]) <= np.floor(q[..., :-1, :])
+    best = np.where(has_zero, np.maximum(best, a * a), best)
+    best = np.where(has_half, np.maximum(best, b * b), best)
+    return np.sqrt(best)
 
 
 def body_frame(dx, dy, c, s):

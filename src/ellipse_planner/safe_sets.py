@@ -79,7 +79,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .checks import check_count, lookup, nonneg, nonneg_number, register
-from .geometry import body_frame, ellipse_extent, uncertain_box
+from .geometry import body_frame, ellipse_extent, ellipse_extent_pieces, uncertain_box
 
 __all__ = [
     "N_DIRECTIONS",
@@ -127,6 +127,17 @@ def _supports(a, b, theta, h, k, alpha, lo, hi):
     alpha = np.asarray(alpha, dtype=float)
     theta = np.asarray(theta, dtype=float)
     beta = theta.reshape(theta.shape + (1,) * alpha.ndim) + alpha
+    return ell + h * np.abs(np.cos(beta)) + k * np.abs(np.sin(beta))
+
+
+def _piece_supports(a, b, theta, h, k, alpha, edges):
+    """:func:`_supports` of every rotation piece between consecutive ``edges`` (``(..., J +
+    1)``, non-decreasing), the same bits as ``_supports(a, b, theta, h, k, alpha[None, :],
+    edges[..., :-1, None], edges[..., 1:, None])``: shape ``theta.shape + (J, K)``, with each
+    edge's extent computed once (:func:`~ellipse_planner.geometry.ellipse_extent_pieces`)."""
+    ell = ellipse_extent_pieces(a, b, alpha, edges)
+    theta = np.asarray(theta, dtype=float)
+    beta = theta.reshape(theta.shape + (1, 1)) + alpha[None, :]
     return ell + h * np.abs(np.cos(beta)) + k * np.abs(np.sin(beta))
 
 
@@ -512,8 +523,7 @@ class ExactSet(HullSet):
         for i, ob in enumerate(obstacles):
             h, k, tb = _bounds(ob, grid.t, 2, 0)
             edges = _rotation_edges(tb, self.n_rotations)  # (..., J + 1)
-            supports[i] = _supports(ob.a, ob.b, grid.theta[i], h, k, al[None, :],
-                                    edges[..., :-1, None], edges[..., 1:, None])
+            supports[i] = _piece_supports(ob.a, ob.b, grid.theta[i], h, k, al, edges)
         grid.tables["supports_exact"] = supports + grid.margin
 
     def _pieces(self, grid, u, v, o, ti):
