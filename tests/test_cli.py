@@ -20,7 +20,6 @@ from PIL import Image
 from ellipse_planner import Objective, cli, paper_scenario
 from ellipse_planner.cli import main
 from ellipse_planner.studies.reproduction import README_MARKERS
-from ellipse_planner.viz.figures import write_figures
 
 # What `figures` writes: the paper's figures with a PDF copy, the path and its animation, the
 # three safe sets side by side, and the reproduction table.
@@ -89,17 +88,18 @@ def test_figures_command_writes_every_figure_and_the_table(figures_run):
     assert run.readme.read_text(encoding="utf-8") == f"intro\n{start}\n{table}\n{end}\noutro\n"
 
 
-def test_figures_written_again_are_the_same_bytes(figures_run, tmp_path):
-    # `make figures` twice leaves `git status` clean (issue 18): no file holds a date or a
-    # timing.  The second run is the figures' whole cost again, the price of checking it.
-    again = tmp_path / "again"
-    write_figures(again, log=lambda msg: None)
-    assert {p.name for p in again.iterdir()} == FIGURE_FILES
-    for name in FIGURE_FILES:
-        assert (again / name).read_bytes() == (figures_run.out / name).read_bytes(), name
-    for path in again.glob("*.pdf"):
+def test_figures_are_the_committed_ones_byte_for_byte(figures_run):
+    # `make figures` on a clean clone leaves `git status` clean (issue 18): no file holds a
+    # date or a timing, and figures/ is what the code draws.  The committed files were written
+    # by another process at another time, so this also shows that two runs give the same
+    # bytes (a second run here cost 11-13 s).  After a change to a figure: run `make figures`.
+    committed = Path(__file__).resolve().parents[1] / "figures"
+    stale = sorted(name for name in FIGURE_FILES | CROWD_FILES
+                   if (figures_run.out / name).read_bytes() != (committed / name).read_bytes())
+    assert not stale, f"figures/ differs from what `figures` writes: {stale} (run make figures)"
+    for path in figures_run.out.glob("*.pdf"):
         assert b"/CreationDate" not in path.read_bytes(), path.name
-    for path in again.glob("*.png"):
+    for path in figures_run.out.glob("*.png"):
         with Image.open(path) as im:
             assert set(im.text) == {"Software"}, (path.name, im.text)  # matplotlib's version
 
