@@ -9,14 +9,18 @@ combination of each factor's best level (picked by the notebook's rule,
 :func:`~ellipse_planner.studies.ga_tuning.pick_best`) on seeds 0-19, the paper's settings
 and :data:`~ellipse_planner.studies.ga_tuning.TUNED_GA_OPTIONS` on the held-out seeds
 100-119 (:data:`~ellipse_planner.studies.ga_tuning.FRESH_SEEDS`), and scipy's differential
-evolution (``minimizer="de"``) on seeds 0-19 at the paper level's median evaluation count.
-Each run depends only on its seed, not on the worker count; notebook 03 recomputes the
-paper's level, four seeds of one other level and two seeds of each batch live and stops if
-this file disagrees, and ``tests/test_tuning.py`` replans other runs, so a stale file fails
-``make test``.  The runs' times are this machine's, two workers sharing two cores.
+evolution (``minimizer="de"``) on seeds 0-19 at the paper level's median evaluation count;
+the paper level's generation-by-generation histories (section 1) and the paper's settings in
+mode ``"paper"`` on seeds 0-19 with their depths into the boxes and, where the sampled check
+lets a path through, its proved distance to the exact uncertain sets (section 4).
+Each run depends only on its seed, not on the worker count; notebook 03 recomputes two seeds
+of the paper's level, four of one other level, two of each batch and of the paper mode (one
+let-through distance) live and stops if this file disagrees, and ``tests/test_tuning.py``
+replans other runs, so a stale file fails ``make test``.  The runs' times are this machine's,
+two workers sharing two cores.
 
 Run: ``.venv/bin/python benchmarks/bench_ga_factors.py [--workers N]`` (writes
-``benchmarks/results_ga_factors.json``; 25-45 s on 2 workers, with the machine's speed).
+``benchmarks/results_ga_factors.json``; 35-55 s on 2 workers, with the machine's speed).
 """
 
 from __future__ import annotations
@@ -38,10 +42,13 @@ from ellipse_planner.studies.ga_tuning import (
     PAPER_GA_OPTIONS,
     PAPER_LEVELS,
     TUNED_GA_OPTIONS,
+    ConvergenceRecord,
+    PaperModeRecord,
     RunRecord,
     pick_best,
     run_seeds,
     summarise,
+    worst_case_distance,
 )
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -87,6 +94,20 @@ def main(argv=None):
         changes = {f: lv for f, lv in best.items() if lv != PAPER_LEVELS[f]}
         if len(changes) > 1:
             batches["combination"] = ({**PAPER_GA_OPTIONS, **changes}, FACTOR_SEEDS)
+        # Section 1's convergence curves (the paper's level, with its histories) and section
+        # 4's paper mode (the same settings, no margin, no repair), with how deep each path
+        # goes into a box and, for the ones the sampled check lets through, the proved
+        # distance to the exact uncertain sets.
+        convergence = [ConvergenceRecord.of(seed, r).row()
+                       for seed, r in zip(FACTOR_SEEDS, by_level[first, PAPER_LEVELS[first]],
+                                          strict=True)]
+        paper_mode = run_seeds(sc, FACTOR_SEEDS, executor=ex, mode="paper", **PAPER_GA_OPTIONS)
+        through = [r.sample_collision_free and not r.certified for r in paper_mode]
+        futures = [ex.submit(worst_case_distance, sc, r.x) if t else None
+                   for r, t in zip(paper_mode, through, strict=True)]
+        paper_mode = [PaperModeRecord.of(sc, seed, r, None if f is None else f.result()).row()
+                      for seed, r, f in zip(FACTOR_SEEDS, paper_mode, futures, strict=True)]
+        print(f"  paper mode: {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
         kept = {}
         for name, (options, seeds) in batches.items():
             got = run_seeds(sc, seeds, executor=ex, **options)
@@ -98,7 +119,7 @@ def main(argv=None):
     out = {"benchmark": "notebook 03: the GA's settings, one factor at a time",
            "seeds": [FACTOR_SEEDS.start, FACTOR_SEEDS.stop - 1], "base": PAPER_GA_OPTIONS,
            "factors": {f: list(lv) for f, lv in FACTORS.items()}, "runs": runs,
-           "batches": kept,
+           "batches": kept, "convergence": convergence, "paper_mode": paper_mode,
            "seconds": seconds, "study_seconds": study_seconds, "workers": workers,
            **machine(load_before)}
     OUT.write_text(json.dumps(out, indent=1) + "\n")

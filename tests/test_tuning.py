@@ -144,8 +144,8 @@ def test_ga_panel_runs_its_callback():
 
 
 def test_committed_factor_study_is_what_plan_gives_for_levels_the_notebook_does_not_recheck():
-    """Notebook 03 replans population 20 on seeds 0-3 and compares its own paper-level runs
-    with the committed study; here a run of three other levels and one later seed of
+    """Notebook 03 replans population 20 on seeds 0-3 and the paper's level on seeds 0-1 and
+    compares them with the committed study; here a run of three other levels and one later seed of
     population 20 are planned again and must be the file's (a stale results_ga_factors.json
     fails)."""
     from ellipse_planner.studies.ga_tuning import (
@@ -199,6 +199,35 @@ def test_committed_batches_are_what_plan_gives_for_seeds_the_notebook_does_not_r
         kept = batches[name]["runs"][i]
         got = RunRecord.of(kept.seed, plan(sc, rng=kept.seed, **batches[name]["options"]))
         assert got._replace(seconds=0.0) == kept._replace(seconds=0.0), (name, kept.seed)
+
+
+
+def test_committed_histories_and_paper_mode_are_what_plan_gives_for_other_seeds():
+    """Notebook 03 draws the paper level's convergence and reads its paper-mode runs (their
+    paths, depths and let-through distances) from the committed study, and replans seeds 0-1
+    of each; here a later seed of each must be the file's, to the bit."""
+    from ellipse_planner.studies.ga_tuning import (
+        FACTOR_SEEDS,
+        PAPER_GA_OPTIONS,
+        ConvergenceRecord,
+        PaperModeRecord,
+        factor_study_results,
+        worst_case_distance,
+    )
+
+    study, meta = factor_study_results()
+    conv, paper_mode = meta["convergence"], meta["paper_mode"]
+    assert [c.seed for c in conv] == [r.seed for r in paper_mode] == list(FACTOR_SEEDS)
+    sc = paper_scenario()
+    seed = 13
+    assert conv[seed].same(ConvergenceRecord.of(seed, plan(sc, rng=seed, **PAPER_GA_OPTIONS)))
+    kept = paper_mode[seed]
+    assert kept.let_through and kept.worst is not None and kept.worst.lower_bound > 0
+    got = PaperModeRecord.of(sc, seed, plan(sc, rng=seed, mode="paper", **PAPER_GA_OPTIONS),
+                             worst_case_distance(sc, kept.x))
+    assert got.same(kept)
+    # every let-through path has its distance, and no other path has one
+    assert all((r.worst is not None) == r.let_through for r in paper_mode)
 
 
 def test_paper_levels_are_matlabs_defaults_and_the_papers_population():

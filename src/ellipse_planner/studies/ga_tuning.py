@@ -50,6 +50,8 @@ __all__ = [
     "TUNED_GA_OPTIONS",
     "FACTOR_SEEDS",
     "FRESH_SEEDS",
+    "ConvergenceRecord",
+    "PaperModeRecord",
     "RunRecord",
     "Summary",
     "WorstCase",
@@ -113,6 +115,90 @@ class RunRecord(NamedTuple):
         return cls(**{f: row[f] for f in cls._fields})
 
 
+class ConvergenceRecord(NamedTuple):
+    """A GA run's fitness per generation, as notebook 03's section 1 draws it and the committed
+    study keeps it for the paper's level (``meta["convergence"]`` of
+    :func:`factor_study_results`)."""
+
+    seed: int
+    attempts: int     # GA runs (the margin doubles after each that certifies nothing)
+    history: dict     # "best", "mean": ndarray (generations + 1,) of the last GA run
+
+    @classmethod
+    def of(cls, seed, result):
+        """The record of ``plan(..., rng=seed)``'s ``result``."""
+        return cls(int(seed), int(result.attempts),
+                   {k: np.asarray(result.history[k], dtype=float) for k in ("best", "mean")})
+
+    @classmethod
+    def from_row(cls, row):
+        return cls(int(row["seed"]), int(row["attempts"]),
+                   {k: np.asarray(row[k], dtype=float) for k in ("best", "mean")})
+
+    def row(self):
+        """The JSON row: exact floats (``json`` writes the shortest repr that round-trips)."""
+        return {"seed": self.seed, "attempts": self.attempts,
+                **{k: self.history[k].tolist() for k in ("best", "mean")}}
+
+    def same(self, other):
+        """The same run, generation by generation, to the bit."""
+        return (self.seed == other.seed and self.attempts == other.attempts
+                and all(np.array_equal(self.history[k], other.history[k])
+                        for k in ("best", "mean")))
+
+
+class PaperModeRecord(NamedTuple):
+    """A run in mode ``"paper"`` (no margin, no repair), as notebook 03's section 4 reads it
+    from the committed study (``meta["paper_mode"]`` of :func:`factor_study_results`): the
+    :class:`RunRecord` fields, the path, its certificate's verdict, how deep it goes into a
+    box on a 1e-4 s grid, and, for a path the sampled check lets through,
+    :func:`worst_case_distance` against the exact uncertain sets."""
+
+    seed: int
+    fun: float
+    certified: bool
+    nfev: int
+    seconds: float
+    sample_collision_free: bool
+    nit: int
+    x: np.ndarray               # the path's free parameters
+    reason: str                 # the certificate's reason ("certified", "collision", ...)
+    obstacle: str | None        # the first box entered, if any
+    t_fail: float | None        # [s] where the certificate failed
+    depth: float                # [length] max of the obstacle function, dt = 1e-4 s
+    worst: WorstCase | None     # let through: how close it comes to the exact sets
+
+    @property
+    def let_through(self):
+        """Passed the sampled check, yet not certified."""
+        return self.sample_collision_free and not self.certified
+
+    @classmethod
+    def of(cls, scenario, seed, result, worst=None):
+        """The record of ``plan(scenario, rng=seed, mode="paper", ...)``'s ``result``, with
+        ``worst`` its :func:`worst_case_distance` (``None`` if not computed)."""
+        from ..objective import Objective
+
+        c = result.certificate
+        depth = float(Objective(scenario, dt=1e-4).obstacle_function(result.x[None])[0].max())
+        return cls(*RunRecord.of(seed, result), np.array(result.x, dtype=float), c.reason,
+                   c.obstacle, None if c.t_fail is None else float(c.t_fail), depth, worst)
+
+    @classmethod
+    def from_row(cls, row):
+        worst = row.get("worst")
+        return cls(**{**row, "x": np.asarray(row["x"], dtype=float),
+                      "worst": None if worst is None else WorstCase(**worst)})
+
+    def row(self):
+        return {**self._asdict(), "x": self.x.tolist(),
+                "worst": None if self.worst is None else self.worst._asdict()}
+
+    def same(self, other):
+        """The same run: the path to the bit, the same verdicts, depth and distances."""
+        return (self.row() | {"seconds": 0}) == (other.row() | {"seconds": 0})
+
+
 def factor_study_results(path=None):
     """The committed one-factor-at-a-time study (``benchmarks/bench_ga_factors.py``'s JSON):
     ``(study, meta)`` with ``study[(factor, level)]`` a list of :class:`RunRecord`, one per
@@ -120,8 +206,10 @@ def factor_study_results(path=None):
     the rest of the file (the machine, the load, ``seconds``), its ``"batches"`` as
     ``{name: {"options": plan options, "seeds": [...], "runs": [RunRecord, ...]}}``: the
     paper's and the tuned settings on :data:`FRESH_SEEDS` (``"paper fresh"``, ``"tuned
-    fresh"``) and scipy's DE at the paper level's median evaluations (``"de"``).  A level
-    is a number or a name, as in :data:`FACTORS`."""
+    fresh"``) and scipy's DE at the paper level's median evaluations (``"de"``); its
+    ``"convergence"`` the paper level's runs with their histories (:class:`ConvergenceRecord`)
+    and its ``"paper_mode"`` the paper's settings in mode ``"paper"`` on the same seeds
+    (:class:`PaperModeRecord`).  A level is a number or a name, as in :data:`FACTORS`."""
     from .sampling_planners import find_results, load_results
 
     data = load_results(find_results(FACTOR_RESULTS) if path is None else path)
@@ -133,6 +221,8 @@ def factor_study_results(path=None):
     meta["batches"] = {
         name: {**b, "runs": [RunRecord.from_row(row) for row in b["runs"]]}
         for name, b in data.get("batches", {}).items()}
+    meta["convergence"] = [ConvergenceRecord.from_row(r) for r in data.get("convergence", [])]
+    meta["paper_mode"] = [PaperModeRecord.from_row(r) for r in data.get("paper_mode", [])]
     return study, meta
 
 
