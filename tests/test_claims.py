@@ -197,7 +197,7 @@ def test_tradeoff_reuses_known_results_and_keeps_every_seed():
 
 
 def test_committed_safe_set_study_is_what_the_planner_gives_at_seeds_the_notebook_does_not_check():
-    """Notebook 05 plans seeds 0 and 1 of its section 2 again; here a hull plan (4 GA starts)
+    """Notebook 05 plans seed 0 of its section 2 again; here a hull plan (4 GA starts)
     and an exact-set plan at other seeds must be the file's (a stale results_beyond_box.json
     fails), and the file's factor 1 of the trade-off is the study's box and hull."""
     from ellipse_planner import plan
