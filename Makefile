@@ -18,9 +18,12 @@ $(STAMP): environment.lock pyproject.toml
 
 # Two pytest-xdist workers; --dist loadscope keeps each notebook's cells (and each test
 # module) on one worker, so a notebook runs top to bottom in one kernel.  JOBS=0: one process.
+# Bytecode is cached (Python's default, whatever PYTHONDONTWRITEBYTECODE says outside): the
+# run starts a hundred Python processes (kernels, workers, the CLI's tests), and each would
+# otherwise compile the package again (0.2-0.4 s each).  __pycache__/ is ignored by git.
 JOBS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest tests notebooks --nbval-lax -p no:cacheprovider \
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest tests notebooks --nbval-lax -p no:cacheprovider \
 	    -n $(JOBS) $(if $(filter 0,$(JOBS)),,--dist loadscope)
 
 # The notebooks' sliders in JupyterLab, driven by Playwright in Debian's headless Chromium
