@@ -162,6 +162,28 @@ def test_hull_path_touches_no_true_ellipse(hull_plan):
         assert robustness(sc, hull_plan.x, runs=300, perturbation=model, rng=0).collided_runs == 0
 
 
+@pytest.mark.parametrize("safe_set", ["hull", "exact"])
+def test_clearance_in_blocks_is_the_same_bits_as_at_once(safe_set, monkeypatch):
+    # certify's rounds can hold a million intervals; under changing uncertainty the exact
+    # set's tables take a row per time, so clearance works through them in blocks (a case
+    # of the property test went from 757 MB to 216 MB): each point's value is its own.
+    import ellipse_planner.safe_sets as ss
+    from ellipse_planner.uncertainty import Growing
+
+    ob = Obstacle("o", 0.1, 0.03, Sinusoid(0.5, ((0.1, 1.3, 0.0),)), Sinusoid(0.5),
+                  Sinusoid(0.3, ((0.5, 2.0, 0.0),)),
+                  uncertainty=Growing(h=0.01, k=0.02, theta_bound=0.2, h_rate=0.01,
+                                      k_rate=0.005, theta_bound_rate=0.1))
+    rng = np.random.default_rng(3)
+    t = rng.uniform(0.0, 10.0, 1000)
+    p = rng.uniform(0.2, 0.8, (1000, 2))
+    whole = ss.get_safe_set(safe_set).clearance(ob, p, t, 0.002)
+    monkeypatch.setattr(ss, "CLEARANCE_BLOCK", 7)
+    blocks = ss.get_safe_set(safe_set).clearance(ob, p, t, 0.002)
+    assert all(np.array_equal(a, b) for a, b in zip(whole, blocks, strict=True))
+    assert (whole[0] < 0).any() and (whole[0] > 0).any()  # inside and outside both
+
+
 def test_certify_reports_a_collision_with_each_safe_set():
     ob = Obstacle("o", 0.1, 0.03, Sinusoid(0.5), Sinusoid(0.5), Sinusoid(0.3), 0.01, 0.01,
                   np.deg2rad(10))

@@ -144,7 +144,8 @@ def certify(scenario, x, *, path=None, margin=0.0, min_step=1e-9, n_initial=64,
     max_evaluations : int
         Cap on work (clearance evaluations), ``>= 1``, never exceeded; running out reports
         ``"work limit"`` at the earliest interval left open.  Memory grows with it (about
-        200 bytes per evaluation of the largest round).
+        200 bytes per evaluation of the largest round, and the safe set's tables for one
+        block of :data:`~ellipse_planner.safe_sets.CLEARANCE_BLOCK` points).
     safe_set : str or SafeSet
         Prove the path clear of this safe set (:mod:`ellipse_planner.safe_sets`) instead of
         the paper's box; every registered one contains the exact uncertain set.

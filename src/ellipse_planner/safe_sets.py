@@ -97,6 +97,9 @@ __all__ = [
     "safe_set_value",
 ]
 
+#: Points per block of :meth:`SafeSet.clearance` (:func:`~ellipse_planner.certify.certify`'s
+#: rounds can hold a million): about 50 MB of the exact set's tables at a time.
+CLEARANCE_BLOCK = 8192
 N_DIRECTIONS = 32  # K: normals of the hull polygon (a multiple of 4, so the box's are among them)
 N_ROTATIONS = 8    # J: pieces of theta_U's interval for the "exact" set
 _BOX_COS, _BOX_SIN = np.array([1.0, 0.0]), np.array([0.0, 1.0])  # box normals (body frame)
@@ -346,7 +349,18 @@ class SafeSet:
 
     def clearance(self, obstacle, p, t, margin=0.0):
         """Clearance (minus the margin function, positive outside) of points ``p`` ``(n, 2)``
-        at times ``t`` ``(n,)``, and their distance to the nominal centre."""
+        at times ``t`` ``(n,)``, and their distance to the nominal centre.
+
+        Evaluated in blocks of :data:`CLEARANCE_BLOCK` points (each point's value is its own,
+        so the blocks give the same bits): a set whose tables hold a row per time (the exact
+        set's supports under changing uncertainty take about 1.2 kB a time, five times that
+        while they are computed) then needs memory for one block, not for all ``n``."""
+        n = np.size(t)
+        if n > CLEARANCE_BLOCK:
+            parts = [self.clearance(obstacle, p[i:i + CLEARANCE_BLOCK],
+                                    t[i:i + CLEARANCE_BLOCK], margin)
+                     for i in range(0, n, CLEARANCE_BLOCK)]
+            return tuple(np.concatenate(arrays) for arrays in zip(*parts, strict=True))
         grid = self.grid([obstacle], t, margin)
         idx = np.arange(np.size(t))
         u, v = grid.body(p[:, 0], p[:, 1], 0, idx)
