@@ -34,7 +34,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
-from ellipse_planner import ga, paper_scenario
+from ellipse_planner import Objective, ga, paper_scenario
 from ellipse_planner.studies.ga_tuning import (
     FACTOR_SEEDS,
     FACTORS,
@@ -83,7 +83,8 @@ def main(argv=None):
                   f"{time.time() - t0:.0f} s", file=sys.stderr, flush=True)
         study_seconds = time.time() - t0
         first = next(iter(FACTORS))
-        budget = int(summarise(by_level[first, PAPER_LEVELS[first]]).median_nfev)
+        paper_runs = by_level[first, PAPER_LEVELS[first]]  # every factor's paper level
+        budget = int(summarise(paper_runs).median_nfev)
         batches = {"paper fresh": (PAPER_GA_OPTIONS, FRESH_SEEDS),
                    "tuned fresh": (TUNED_GA_OPTIONS, FRESH_SEEDS),
                    "de": ({"minimizer": "de", "max_nfev": budget}, FACTOR_SEEDS)}
@@ -99,14 +100,15 @@ def main(argv=None):
         # goes into a box and, for the ones the sampled check lets through, the proved
         # distance to the exact uncertain sets.
         convergence = [ConvergenceRecord.of(seed, r).row()
-                       for seed, r in zip(FACTOR_SEEDS, by_level[first, PAPER_LEVELS[first]],
-                                          strict=True)]
-        paper_mode = run_seeds(sc, FACTOR_SEEDS, executor=ex, mode="paper", **PAPER_GA_OPTIONS)
-        through = [r.sample_collision_free and not r.certified for r in paper_mode]
-        futures = [ex.submit(worst_case_distance, sc, r.x) if t else None
-                   for r, t in zip(paper_mode, through, strict=True)]
-        paper_mode = [PaperModeRecord.of(sc, seed, r, None if f is None else f.result()).row()
-                      for seed, r, f in zip(FACTOR_SEEDS, paper_mode, futures, strict=True)]
+                       for seed, r in zip(FACTOR_SEEDS, paper_runs, strict=True)]
+        fine = Objective(sc, dt=1e-4)
+        paper_mode = [PaperModeRecord.of(sc, seed, r, fine=fine) for seed, r in zip(
+            FACTOR_SEEDS, run_seeds(sc, FACTOR_SEEDS, executor=ex, mode="paper",
+                                    **PAPER_GA_OPTIONS), strict=True)]
+        futures = [ex.submit(worst_case_distance, sc, r.x) if r.let_through else None
+                   for r in paper_mode]
+        paper_mode = [(r if f is None else r._replace(worst=f.result())).row()
+                      for r, f in zip(paper_mode, futures, strict=True)]
         print(f"  paper mode: {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
         kept = {}
         for name, (options, seeds) in batches.items():

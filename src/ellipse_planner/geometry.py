@@ -83,14 +83,23 @@ def ellipse_extent(a, b, lo, hi):
     hi = finite("hi", hi)
     if (hi < lo).any():
         raise ValueError("rotation interval needs lo <= hi")
-    g2 = lambda phi: (a * np.cos(phi)) ** 2 + (b * np.sin(phi)) ** 2  # noqa: E731
-    best = np.maximum(g2(lo), g2(hi))
-    # A multiple of pi inside the interval gives a^2, an odd multiple of pi/2 gives b^2.
-    has_zero = np.ceil(lo / np.pi) <= np.floor(hi / np.pi)
-    has_half = np.ceil((lo - HALF_PI) / np.pi) <= np.floor((hi - HALF_PI) / np.pi)
-    best = np.where(has_zero, np.maximum(best, a * a), best)
-    best = np.where(has_half, np.maximum(best, b * b), best)
-    return _scalar(np.sqrt(best))
+    return _scalar(_extent(a, b, _end_terms(a, b, lo), _end_terms(a, b, hi)))
+
+
+def _end_terms(a, b, phi):
+    """What :func:`_extent` needs of an interval's end ``phi`` [rad]: ``g(phi)^2``, and
+    ``phi`` and ``phi - pi/2`` in units of pi."""
+    return (a * np.cos(phi)) ** 2 + (b * np.sin(phi)) ** 2, phi / np.pi, (phi - HALF_PI) / np.pi
+
+
+def _extent(a, b, lo, hi):
+    """The largest ``g`` on ``[lo, hi]`` from its ends' :func:`_end_terms`: the larger end, or
+    ``a`` if a multiple of pi lies inside, ``b`` if an odd multiple of pi/2 does."""
+    (g2_lo, q_lo, r_lo), (g2_hi, q_hi, r_hi) = lo, hi
+    best = np.maximum(g2_lo, g2_hi)
+    best = np.where(np.ceil(q_lo) <= np.floor(q_hi), np.maximum(best, a * a), best)
+    best = np.where(np.ceil(r_lo) <= np.floor(r_hi), np.maximum(best, b * b), best)
+    return np.sqrt(best)
 
 
 def ellipse_extent_pieces(a, b, alpha, edges):
@@ -118,16 +127,9 @@ def ellipse_extent_pieces(a, b, alpha, edges):
     alpha = finite("alpha", alpha)
     if (np.diff(edges, axis=-1) < 0).any():
         raise ValueError("edges must be non-decreasing along their last axis")
-    d = alpha - edges[..., None]  # (..., J + 1, K): the pieces' lo are d[1:], their hi d[:-1]
-    g2 = (a * np.cos(d)) ** 2 + (b * np.sin(d)) ** 2
-    best = np.maximum(g2[..., 1:, :], g2[..., :-1, :])
-    q = d / np.pi
-    has_zero = np.ceil(q[..., 1:, :]) <= np.floor(q[..., :-1, :])
-    q = (d - HALF_PI) / np.pi
-    has_half = np.ceil(q[..., 1:, :]) <= np.floor(q[..., :-1, :])
-    best = np.where(has_zero, np.maximum(best, a * a), best)
-    best = np.where(has_half, np.maximum(best, b * b), best)
-    return np.sqrt(best)
+    # (..., J + 1, K): the pieces' lower ends are the edges' terms [1:], their upper [:-1]
+    terms = _end_terms(a, b, alpha - edges[..., None])
+    return _extent(a, b, [x[..., 1:, :] for x in terms], [x[..., :-1, :] for x in terms])
 
 
 def body_frame(dx, dy, c, s):

@@ -126,7 +126,12 @@ def _supports(a, b, theta, h, k, alpha, lo, hi):
     Shape ``theta.shape + alpha.shape``; ``lo``, ``hi`` broadcast against ``alpha``;
     ``theta`` is the nominal rotation [rad].
     """
-    ell = ellipse_extent(a, b, alpha - hi, alpha - lo)
+    return _plus_centre(ellipse_extent(a, b, alpha - hi, alpha - lo), theta, h, k, alpha)
+
+
+def _plus_centre(ell, theta, h, k, alpha):
+    """The supports ``ell`` of the rotated ellipse plus the centre's box ``h``, ``k`` along
+    the world directions ``theta + alpha``."""
     alpha = np.asarray(alpha, dtype=float)
     theta = np.asarray(theta, dtype=float)
     beta = theta.reshape(theta.shape + (1,) * alpha.ndim) + alpha
@@ -138,10 +143,7 @@ def _piece_supports(a, b, theta, h, k, alpha, edges):
     1)``, non-decreasing), the same bits as ``_supports(a, b, theta, h, k, alpha[None, :],
     edges[..., :-1, None], edges[..., 1:, None])``: shape ``theta.shape + (J, K)``, with each
     edge's extent computed once (:func:`~ellipse_planner.geometry.ellipse_extent_pieces`)."""
-    ell = ellipse_extent_pieces(a, b, alpha, edges)
-    theta = np.asarray(theta, dtype=float)
-    beta = theta.reshape(theta.shape + (1, 1)) + alpha[None, :]
-    return ell + h * np.abs(np.cos(beta)) + k * np.abs(np.sin(beta))
+    return _plus_centre(ellipse_extent_pieces(a, b, alpha, edges), theta, h, k, alpha[None, :])
 
 
 def _bounds(obstacle, t, n_axes, n_axes_angle=None):

@@ -174,13 +174,15 @@ class PaperModeRecord(NamedTuple):
         return self.sample_collision_free and not self.certified
 
     @classmethod
-    def of(cls, scenario, seed, result, worst=None):
+    def of(cls, scenario, seed, result, worst=None, *, fine=None):
         """The record of ``plan(scenario, rng=seed, mode="paper", ...)``'s ``result``, with
-        ``worst`` its :func:`worst_case_distance` (``None`` if not computed)."""
+        ``worst`` its :func:`worst_case_distance` (``None`` if not computed); ``fine`` is
+        ``Objective(scenario, dt=1e-4)`` (built here if not given: 0.1 s a time)."""
         from ..objective import Objective
 
         c = result.certificate
-        depth = float(Objective(scenario, dt=1e-4).obstacle_function(result.x[None])[0].max())
+        fine = Objective(scenario, dt=1e-4) if fine is None else fine
+        depth = float(fine.obstacle_function(result.x[None])[0].max())
         return cls(*RunRecord.of(seed, result), np.array(result.x, dtype=float), c.reason,
                    c.obstacle, None if c.t_fail is None else float(c.t_fail), depth, worst)
 
