@@ -44,9 +44,24 @@ def matmul(a, b):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     m, k = a.shape[-2:]
     n = b.shape[-1]
-    stack = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
+    flat = a.ndim == 2 and b.ndim == 2  # (the common case, without the stack's bookkeeping)
+    stack = () if flat else np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
     if k == 0:
         return np.zeros(stack + (m, n))
+    if k * n <= 64 and flat:
+        # the same products and sums as below, with b's entries as Python floats (a scalar
+        # times an array rounds each product as a one-element array does)
+        cols = np.ascontiguousarray(a.T)  # (k, m)
+        bb = b.tolist()
+        out = np.empty((n, m))
+        tmp = np.empty(m)
+        for j in range(n):
+            acc = out[j]
+            np.multiply(cols[0], bb[0][j], out=acc)
+            for i in range(1, k):
+                np.multiply(cols[i], bb[i][j], out=tmp)
+                acc += tmp
+        return np.ascontiguousarray(out.T)
     if k * n <= 64:
         cols = np.ascontiguousarray(np.moveaxis(a, -1, 0))  # (k, ..., m)
         out = np.empty((n,) + stack + (m,))
@@ -87,7 +102,13 @@ def cholesky_solve(a, b):
                 np.ascontiguousarray(low[j + 1:, :j] * low[j, :j]), axis=-1)
             low[j + 1:, j] = below / low[j, j]
     y = np.array(b, dtype=float)
-    vec = y.ndim == 1
+    if y.ndim == 1:  # one right-hand side: each sum is the same contiguous row's as below
+        for i in range(n):  # L y = b
+            y[i] = (y[i] - np.add.reduce(y[:i] * low[i, :i])) / low[i, i]
+        for i in range(n - 1, -1, -1):  # L^T x = y
+            y[i] = (y[i] - np.add.reduce(y[i + 1:] * low[i + 1:, i])) / low[i, i]
+        return y
+    vec = False
     y = y.reshape(n, -1)
     for i in range(n):  # L y = b
         y[i] = (y[i] - matvec(np.ascontiguousarray(y[:i].T), low[i, :i])) / low[i, i]

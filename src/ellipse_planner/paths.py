@@ -732,7 +732,7 @@ class BSplinePath(PathFamily):
         """Dense basis ``(S, n)`` at normalised times ``s`` in [0, 1]."""
         first, vals = self._local(s)
         out = np.zeros((first.size, self.n_control))
-        np.put_along_axis(out, first[:, None] + np.arange(self.order), vals, axis=1)
+        out[np.arange(first.size)[:, None], first[:, None] + np.arange(self.order)] = vals
         return out
 
     def basis_at(self, s):

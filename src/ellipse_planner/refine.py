@@ -490,15 +490,15 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
 
     near = _NearPairs(path, grid, reach, t) if boxed and n_obs else None
 
-    def evaluate(x, w, hessian):
-        """With ``hessian``: value, gradient ``(nvar,)`` and Gauss-Newton Hessian; without:
-        the value only (the same bits), for a trial step."""
+    cache = {}  # the last value-only call's point, weight and parts (see evaluate)
+
+    def value_parts(x, w):
+        """The function's value at ``x`` and what its derivatives need: the control
+        polygon, the penalised (obstacle, sample) pairs and the speed terms."""
         pts = path.control_polygon(x)[0]
         T = x[-1] if path.free_arrival else path.t_goal
-        grad = np.zeros(nvar)
-        hess = np.zeros((nvar, nvar)) if hessian else None
-        value = obj.cost_model.local(path, x, pts, T, grad if hessian else None, hess,
-                                     smoothing=LENGTH_SMOOTHING)
+        value = obj.cost_model.local(path, x, pts, T, None, None, smoothing=LENGTH_SMOOTHING)
+        parts = {"pts": pts, "T": T}
         if n_obs:
             # Only the samples before the arrival move; the later ones sit at the goal, where
             # the penalty is zero whenever the goal is clear by delta (any feasible path needs
@@ -533,7 +533,39 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 u, v = uu[oi, tj], vv[oi, tj]
             pen, du, dv = safe_set.penalty(grid, u, v, oi, tj, delta)
             value += w * dt * float(np.add.reduce(pen))
-        if n_obs and hessian:
+            parts.update(s=s, basis=basis, oi=oi, tj=tj, pen=pen, du=du, dv=dv)
+        if v_max is not None:
+            diff = np.diff(pts, axis=0)  # (n - 1, 2)
+            q2 = c2 * (diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]) / (T * T)
+            over = np.maximum(q2 - v_ref * v_ref, 0.0)
+            value += w * dot(over, over)
+            parts.update(diff=diff, q2=q2, over=over)
+        return value, parts
+
+    def evaluate(x, w, hessian):
+        """With ``hessian``: value, gradient ``(nvar,)`` and Gauss-Newton Hessian; without:
+        the value only (the same bits), for a trial step.
+
+        :func:`_newton` asks for the derivatives at a point only after a value-only call
+        there (an accepted trial step) or at its start: the last value-only call's parts are
+        kept, and reused when the derivatives are asked for at the same point and weight
+        (the same arrays, so the same bits as computing them again)."""
+        if (hessian and cache.get("w") == w and cache["x"].shape == x.shape
+                and np.array_equal(cache["x"], x)):
+            value, parts = cache["value"], cache["parts"]
+        else:
+            value, parts = value_parts(x, w)
+        if not hessian:
+            cache.update(x=np.array(x, copy=True), w=w, value=value, parts=parts)
+            return value, None, None
+        cache.clear()
+        pts, T = parts["pts"], parts["T"]
+        grad = np.zeros(nvar)
+        hess = np.zeros((nvar, nvar))
+        obj.cost_model.local(path, x, pts, T, grad, hess, smoothing=LENGTH_SMOOTHING)
+        if n_obs:
+            s, basis, oi, tj = parts["s"], parts["basis"], parts["oi"], parts["tj"]
+            pen, du, dv = parts["pen"], parts["du"], parts["dv"]
             c, sn = grid.cos[oi, tj], grid.sin[oi, tj]
             gw = np.stack([du * c - dv * sn, du * sn + dv * c], axis=-1)  # world (pairs, 2)
             # Jacobian of each pair's position: basis row per control point, dp/dT for T.
@@ -551,11 +583,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 r = dpen[keep] / np.sqrt(2.0 * pen[keep])[:, None]
                 hess += (w * dt) * matmul(np.ascontiguousarray(r.T), r)
         if v_max is not None:
-            diff = np.diff(pts, axis=0)  # (n - 1, 2)
-            q2 = c2 * (diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]) / (T * T)
-            over = np.maximum(q2 - v_ref * v_ref, 0.0)
-            value += w * dot(over, over)
-        if v_max is not None and hessian:
+            diff, q2, over = parts["diff"], parts["q2"], parts["over"]
             # d q2 / d x: through the differences (incidence), and -2 q2 / T for T
             dq = np.zeros((q2.size, nvar))
             for a in range(2):
