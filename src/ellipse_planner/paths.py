@@ -730,10 +730,29 @@ class BSplinePath(PathFamily):
 
     def _basis(self, s):
         """Dense basis ``(S, n)`` at normalised times ``s`` in [0, 1]."""
-        first, vals = self._local(s)
+        return self.dense_basis(*self._local(s))
+
+    def local_basis(self, s):
+        """The basis at normalised times ``s`` (clipped to [0, 1]) as its non-zero part: the
+        first non-zero function's index ``(S,)`` and the ``order`` values from it
+        ``(S, order)`` (:meth:`dense_basis` spreads them out)."""
+        return self._local(s)
+
+    def dense_basis(self, first, vals):
+        """The dense basis ``(S, n)`` from :meth:`local_basis`'s ``first`` and ``vals``."""
         out = np.zeros((first.size, self.n_control))
         out[np.arange(first.size)[:, None], first[:, None] + np.arange(self.order)] = vals
         return out
+
+    def local_positions(self, first, vals, pts):
+        """``dense_basis(first, vals) @ pts`` for a control polygon ``pts`` ``(n, 2)``:
+        ``(S, 2)``, with the same bits as :func:`~ellipse_planner.fixed_order.matmul` gives
+        on the dense basis (its zero terms add exact zeros), from the ``order`` non-zero terms
+        only, added in the same order."""
+        acc = vals[:, :1] * pts[first]
+        for i in range(1, self.order):
+            acc += vals[:, i:i + 1] * pts[first + i]
+        return acc
 
     def basis_at(self, s):
         """Dense basis ``(S, n)`` at normalised times ``s`` in [0, 1] (clipped)."""
@@ -754,7 +773,7 @@ class BSplinePath(PathFamily):
             for m in range(self.order - 2, 0, -1):
                 dvals = dvals * u[:, None] + m * coef[:, m]
         out = np.zeros((s.size, self.n_control))
-        np.put_along_axis(out, j[:, None] + np.arange(self.order), dvals, axis=1)
+        out[np.arange(s.size)[:, None], j[:, None] + np.arange(self.order)] = dvals
         return out
 
     def derivative_factors(self):
@@ -841,6 +860,22 @@ class BSplinePath(PathFamily):
         if self.terminal == "goal":
             parts.append(np.broadcast_to(self.goal, (P, 1, 2)))
         return np.concatenate(parts, axis=1)
+
+    def control_polygon_one(self, x):
+        """:meth:`control_polygon` of one path ``x`` ``(n_free,)`` that is already checked:
+        ``(n, 2)``, the same values, without the checks and the stacking (the local
+        refinement calls this once per function value)."""
+        m = self._last - self._first + 1
+        out = np.empty((self.n_control, 2))
+        out[0] = self.start
+        if self.start_velocity is not None:  # p'(t0) = c_0 (P_1 - P_0) / D
+            D = (x[-1] if self.free_arrival else self.t_goal) - self.t0
+            out[1] = self.start + self.start_velocity * (D / self.derivative_factors()[0])
+        out[self._first:self._last + 1, 0] = x[:m]
+        out[self._first:self._last + 1, 1] = x[m:2 * m]
+        if self.terminal == "goal":
+            out[-1] = self.goal
+        return out
 
     def end_points(self, x):
         if self.terminal == "goal":

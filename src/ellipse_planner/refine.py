@@ -495,7 +495,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     def value_parts(x, w):
         """The function's value at ``x`` and what its derivatives need: the control
         polygon, the penalised (obstacle, sample) pairs and the speed terms."""
-        pts = path.control_polygon(x)[0]
+        pts = path.control_polygon_one(x)
         T = x[-1] if path.free_arrival else path.t_goal
         value = obj.cost_model.local(path, x, pts, T, None, None, smoothing=LENGTH_SMOOTHING)
         parts = {"pts": pts, "T": T}
@@ -505,8 +505,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             # that), so leaving them out changes neither the value nor the gradient.
             n_move = int(np.searchsorted(t, T, side="left"))
             s = t[:n_move] / T
-            basis = path.basis_at(s)  # (n, N)
-            pos = matmul(basis, pts)
+            first, vals = path.local_basis(s)  # the basis's non-zero part: (n,), (n, order)
+            pos = path.local_positions(first, vals, pts)
             if boxed:
                 # Only (obstacle, sample) pairs inside the grown box can have a penalty when
                 # the set lies in the box (the box, the hull and the exact set do).  Broad
@@ -533,7 +533,7 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
                 u, v = uu[oi, tj], vv[oi, tj]
             pen, du, dv = safe_set.penalty(grid, u, v, oi, tj, delta)
             value += w * dt * float(np.add.reduce(pen))
-            parts.update(s=s, basis=basis, oi=oi, tj=tj, pen=pen, du=du, dv=dv)
+            parts.update(s=s, first=first, vals=vals, oi=oi, tj=tj, pen=pen, du=du, dv=dv)
         if v_max is not None:
             diff = np.diff(pts, axis=0)  # (n - 1, 2)
             q2 = c2 * (diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]) / (T * T)
@@ -564,13 +564,13 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         hess = np.zeros((nvar, nvar))
         obj.cost_model.local(path, x, pts, T, grad, hess, smoothing=LENGTH_SMOOTHING)
         if n_obs:
-            s, basis, oi, tj = parts["s"], parts["basis"], parts["oi"], parts["tj"]
+            s, oi, tj = parts["s"], parts["oi"], parts["tj"]
             pen, du, dv = parts["pen"], parts["du"], parts["dv"]
             c, sn = grid.cos[oi, tj], grid.sin[oi, tj]
             gw = np.stack([du * c - dv * sn, du * sn + dv * c], axis=-1)  # world (pairs, 2)
             # Jacobian of each pair's position: basis row per control point, dp/dT for T.
             jac = np.zeros((tj.size, 2, nvar))
-            bj = basis[tj, 1:-1]
+            bj = path.dense_basis(parts["first"][tj], parts["vals"][tj])[:, 1:-1]
             jac[:, 0, :m], jac[:, 1, m:2 * m] = bj, bj
             if path.free_arrival:
                 vel = matmul(path.basis_derivative_at(s[tj]), pts)  # dp/ds (pairs, 2)
