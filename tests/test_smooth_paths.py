@@ -579,6 +579,45 @@ def test_direct_route_is_the_timed_segment_and_plans_the_crossing_straight():
     assert np.hypot(*d) - 1e-9 <= res.path_length < np.hypot(*d) + 1e-4  # OMPL: 1.4142
 
 
+def test_detour_is_the_shortest_timed_bend_around_a_post_on_the_line():
+    # A standing post on the start-goal segment blocks the direct route at every timing; a
+    # bend at the midpoint passes it.  The detour is a valid timed polyline (ends, forward
+    # time, speed, clear of the grown sets at its times), at most 1.8 % longer than the
+    # segment, the same rows twice, memory-checked; the planner takes it, and certifies it.
+    import dataclasses
+
+    from ellipse_planner import Obstacle, Sinusoid
+    from ellipse_planner.refine import detour_seed, line_seed
+
+    post = Obstacle("post", 0.03, 0.02, Sinusoid(0.5), Sinusoid(0.5), Sinusoid(0.7),
+                    0.005, 0.005, 0.1)
+    sc = dataclasses.replace(SC, obstacles=(post,))
+    path = bspline_path(sc, order=4, control_points=7)
+    obj = Objective(sc, path, margin=0.003)
+    assert line_seed(obj, v_max=1.35) is None
+    rows = detour_seed(obj, v_max=0.9)
+    assert np.array_equal(rows, detour_seed(obj, v_max=0.9))
+    t, xy = rows[:, 0], rows[:, 1:]
+    assert np.array_equal(xy[0], sc.start) and np.array_equal(xy[-1], sc.goal)
+    assert np.all(np.diff(t) > 0)
+    assert np.max(np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)) <= 0.9 + 1e-9
+    dist = float(np.hypot(*np.subtract(sc.goal, sc.start)))
+    polyline = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    assert dist < polyline <= 1.018 * dist
+    grid = obj.safe_set.grid(sc.obstacles, t, obj.margin)
+    idx = np.arange(t.size)
+    u, v = grid.body(xy[:, 0], xy[:, 1], 0, idx)
+    assert not np.any(grid.values(u, v, 0, idx) > 0)
+    with pytest.raises(MemoryError, match="near-direct routes"):
+        detour_seed(obj, v_max=0.9, max_bytes=1000)
+    assert detour_seed(Objective(dataclasses.replace(sc, obstacles=()), path), v_max=0.9) is None
+    res = plan(sc, rng=0, path=path, v_max=1.5)
+    chosen = [e["route"] for e in res.seed_routes if e.get("chosen")]
+    assert res.certified and not res.fallback and chosen == ["detour"]
+    assert dist < res.path_length < 1.018 * dist
+    assert "near-direct detour" in res.message
+
+
 def test_strategy_lattice_is_the_seed_stage_without_a_fallback():
     # Where a seed route certifies, "lattice" returns what "lattice+refine" returns, bit for
     # bit; where none can (a goal inside a standing obstacle for the whole horizon), it
@@ -648,7 +687,7 @@ def test_seed_routes_choose_the_routes_tried_and_are_checked():
     assert tried and set(tried) <= {"shortest", "brisk"} and res.certified
     every = plan(SC, rng=1, path=fam, v_max=1.5, strategy="lattice")
     assert "direct" in [e["route"] for e in every.seed_routes]
-    with pytest.raises(ValueError, match="unknown route 'finest'.*direct, shortest"):
+    with pytest.raises(ValueError, match="unknown route 'finest'.*direct, detour, shortest"):
         plan(SC, rng=1, path=fam, v_max=1.5, seed_routes=("shortest", "finest"))
     with pytest.raises(TypeError, match="sequence of route labels"):
         plan(SC, rng=1, path=fam, v_max=1.5, seed_routes="shortest")

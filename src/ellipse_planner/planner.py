@@ -64,7 +64,8 @@ from .checks import check_count, check_rng, nonneg_number, pair, positive, real_
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import resolve_path
-from .refine import fit_to_samples, lattice_spacing, line_seed, refine, space_time_seed
+from .refine import (detour_seed, fit_to_samples, lattice_spacing, line_seed, refine,
+                     space_time_seed)
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
 
@@ -95,6 +96,15 @@ SEED_ROUTES = (("shortest", 0.0, 0.5, False, 1.0, 1.0),
 #: beyond the margin [its spacings], its spacing as a share of the lattice's, its top speed
 #: as a share of v_max.  ``None`` skips it.
 DIRECT_ROUTE = ("direct", 0.5, 0.5, LATTICE_SPEED)
+#: The near-direct detours, tried after the direct route (the length only): the segment bent
+#: at one waypoint, the shortest bend that some timing keeps off the sets, its timing
+#: straightened (:func:`~ellipse_planner.refine.detour_seed`).  The same fields as
+#: :data:`DIRECT_ROUTE`.  Its top speed is 0.6 v_max: the robot often creeps while a crowd
+#: passes and then crosses, and a smooth path can follow a crossing at 0.6 v_max but not a
+#: dash at full speed after a creep (the fit's speed bound then overshoots the limit, and
+#: the refinement trades the route for another); in the gallery's crowd of 50 every seed's
+#: detour certified at 0.6, at 0.9 two of ten went astray.  ``None`` skips it.
+DETOUR_ROUTE = ("detour", 0.5, 0.5, 0.6)
 SEED_MAX_ITER = 200  # Newton iterations per weight for a seed route (the planner certifies)
 SEED_WARM_ITER = 200  # (the weights before the last only bring the start near: no warning)
 MAX_REFINE_ITERATIONS = 100_000  # plan's refine_iterations: a cap, not a way to hang
@@ -123,8 +133,9 @@ def _warm(path, x0, bounds):
 def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, unproved=None,
                 iterations=(SEED_MAX_ITER, SEED_WARM_ITER), only=None):
     """The warm start (``x0``, if given: refined and certified, and the answer when it is
-    certified), then the direct route (:data:`DIRECT_ROUTE`) and the lattice routes of
-    :data:`SEED_ROUTES`, each fitted, refined and certified.
+    certified), then the direct route (:data:`DIRECT_ROUTE`), the near-direct detour
+    (:data:`DETOUR_ROUTE`) and the lattice routes of :data:`SEED_ROUTES`, each fitted,
+    refined and certified.
 
     Returns the cheapest certified ``(x, certificate)`` or ``(None, None)``; appends one
     dict per route to ``tried`` (what was tried and how it ended), and ``(cost, x)`` of each
@@ -185,6 +196,19 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
         try:
             rows = line_seed(obj, v_max=speed * v_top, h=h * scale,
                              clearance=margin + extra * h * scale)
+        except MemoryError as err:
+            tried.append({"route": label, "found": False, "skipped": str(err)})
+        else:
+            entry = {"route": label, "found": rows is not None}
+            tried.append(entry)
+            if rows is not None:
+                attempt(entry, rows)
+    if obj.cost == "length" and DETOUR_ROUTE is not None and not found and (
+            only is None or DETOUR_ROUTE[0] in only):
+        label, extra, scale, speed = DETOUR_ROUTE
+        try:
+            rows = detour_seed(obj, v_max=speed * v_top, h=h * scale,
+                               clearance=margin + extra * h * scale)
         except MemoryError as err:
             tried.append({"route": label, "found": False, "skipped": str(err)})
         else:
@@ -459,7 +483,9 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         - ``"lattice+refine"``, the "smooth pipeline": a warm start (``x0``) if given, then
           for the length the straight segment timed so that it keeps off the sets
           (:data:`DIRECT_ROUTE`, :func:`~ellipse_planner.refine.line_seed`; no path is
-          shorter), then the space-time lattice routes of :data:`SEED_ROUTES` (the shortest,
+          shorter), then the shortest near-direct detour that some timing keeps off them
+          (:data:`DETOUR_ROUTE`, :func:`~ellipse_planner.refine.detour_seed`), then the
+          space-time lattice routes of :data:`SEED_ROUTES` (the shortest,
           a brisk one, one on a finer lattice, one with a wider berth, one that must differ
           from the first: another side or another timing;
           :func:`~ellipse_planner.refine.space_time_seed`), each fitted, refined locally
@@ -518,8 +544,9 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         refinement is certified like any other, and a cap, unlike a time budget, stops at the
         same place on every machine.
     seed_routes : sequence of str, optional
-        The seed stage's routes to try, by label: ``"direct"`` (:data:`DIRECT_ROUTE`) and
-        those of :data:`SEED_ROUTES` (default all, in that order; the warm start is always
+        The seed stage's routes to try, by label: ``"direct"`` (:data:`DIRECT_ROUTE`),
+        ``"detour"`` (:data:`DETOUR_ROUTE`) and those of :data:`SEED_ROUTES` (default all,
+        in that order; the warm start is always
         tried).  A receding horizon with a deadline leaves out ``"fine"``, the half-spacing
         lattice, which costs about eight times the others' work; like ``refine_iterations``
         this bounds the work the same way on every machine.  An unknown label is a ValueError.
@@ -581,7 +608,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         check_count(f"refine_iterations[{i}]", n, 1)
         for i, n in enumerate(pair("refine_iterations", refine_iterations,
                                    "two iteration counts (last, earlier)")))
-    labels = (DIRECT_ROUTE[0],) if DIRECT_ROUTE is not None else ()
+    labels = tuple(r[0] for r in (DIRECT_ROUTE, DETOUR_ROUTE) if r is not None)
     labels += tuple(r[0] for r in SEED_ROUTES)
     if seed_routes is None:
         seed_routes = labels
@@ -753,7 +780,8 @@ def _result(problem, run, strategy, one, start_funs, n_starts, t_start):
     tried = run.tried
     if res is None:
         kept = [e["route"] for e in tried if e.get("chosen")]
-        how = {"direct": "(the straight segment, timed)", "warm": "(the warm start)"}
+        how = {"direct": "(the straight segment, timed)", "warm": "(the warm start)",
+               "detour": "(a near-direct detour, timed)"}
         detail = (f"seed route {kept[0]!r} " if kept else "seed route ") + (
             how.get(kept[0] if kept else None, "(space-time lattice)") + ", refined")
     elif strategy == "lattice+refine":

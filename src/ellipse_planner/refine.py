@@ -44,7 +44,8 @@ from .fixed_order import cholesky_solve, dot, matmul, matvec
 from .geometry import body_frame
 from .safe_sets import BoxSet
 
-__all__ = ["fit_to_samples", "lattice_spacing", "line_seed", "refine", "space_time_seed"]
+__all__ = ["detour_seed", "fit_to_samples", "lattice_spacing", "line_seed", "refine",
+           "space_time_seed"]
 
 LAM_DOWN = 3.0
 # A weight's run also stops after two accepted steps in a row that each lowered the function
@@ -386,6 +387,184 @@ def line_seed(objective, *, v_max, h=None, dt=None, clearance=None,
     idx = np.array(idx[::-1])
     out = np.column_stack([ts[:arrival + 1], pts[idx]])
     out[0, 1:], out[-1, 1:] = start, goal
+    return out
+
+
+#: The near-direct detours of :func:`detour_seed`: the waypoint's place along the start-goal
+#: segment (a share of it) and its offset to either side (a share of the start-goal
+#: distance).  The widest makes the route at most 1.8 % longer than the segment: real
+#: detours are the lattice's (:func:`space_time_seed`).
+DETOUR_PLACES = (0.5,)
+DETOUR_OFFSETS = (0.01, 0.02, 0.03, 0.045, 0.065, 0.09)
+
+
+def detour_seed(objective, *, v_max, h=None, dt=None, clearance=None, places=DETOUR_PLACES,
+                offsets=DETOUR_OFFSETS, max_bytes=LATTICE_MAX_BYTES):
+    """The shortest near-direct route that some timing keeps off the safe sets: ``(t, x, y)``
+    rows, or None.
+
+    Beyond the paper: the path-velocity decomposition (Kant and Zucker, 1986) on a few
+    geometries.  Each candidate is the start-goal segment bent at one waypoint (at each share
+    of ``places`` along it, offset to either side by each share of ``offsets`` of its
+    length); they are tried shortest first, every one at once.  As in :func:`line_seed`, each
+    is cut into points at most ``h`` [length] apart (default half the lattice's spacing),
+    time into steps of ``dt`` [s] (default ``LATTICE_RADIUS h / v_max``), and which points
+    the robot can be at after each step (moving at most ``v_max dt`` along the route, through
+    points outside every safe set grown by ``clearance``, default the objective's margin plus
+    ``h / 2``) is one dilation per step.  Of the candidates that reach the goal (and from
+    whose arrival the goal stays clear, as :func:`line_seed` asks), the shortest wins; its
+    timing is the earliest arrival, traced back moving as far as allowed, then straightened
+    (:func:`_straighten`): where a constant speed along the route from one step to a later
+    one keeps every point in between free, the steps in between move at that speed.  A
+    constant velocity over a few pieces is what a smooth path can follow; a timing of waits
+    and dashes is not.
+
+    Only the (obstacle, step) pairs whose circle comes near a candidate are evaluated, each
+    on the few points of it within the circle's reach.  Element-wise arithmetic and
+    comparisons only: the same rows on every machine.
+
+    Raises
+    ------
+    MemoryError
+        When the flags and tables would need more than ``max_bytes``.
+    """
+    v_max = positive("v_max", v_max)
+    sc, path = objective.scenario, objective.path
+    start, goal = np.asarray(sc.start, dtype=float), np.asarray(sc.goal, dtype=float)
+    dist = float(np.hypot(*(goal - start)))
+    if dist == 0 or not sc.obstacles:
+        return None  # nothing to go around: the direct route is the answer
+    if h is None:
+        h = 0.5 * lattice_spacing(sc, v_max)[0]
+    h = positive("h", h)
+    dt = LATTICE_RADIUS * h / v_max if dt is None else positive("dt", dt)
+    along = (goal - start) / dist
+    side = np.array([-along[1], along[0]])
+    cand = [(f, sgn * d) for f in places for d in offsets for sgn in (1.0, -1.0)]
+    way = np.array([[start, start + f * dist * along + d * dist * side, goal]
+                    for f, d in cand])  # (C, 3, 2)
+    seg = np.diff(way, axis=1)  # (C, 2, 2)
+    seg_len = np.hypot(seg[..., 0], seg[..., 1])  # (C, 2)
+    length = seg_len.sum(axis=1)
+    xmin, xmax, ymin, ymax = sc.domain
+    keep = np.flatnonzero((way[:, 1, 0] >= xmin) & (way[:, 1, 0] <= xmax)
+                          & (way[:, 1, 1] >= ymin) & (way[:, 1, 1] <= ymax))
+    if not keep.size:
+        return None
+    order = keep[np.argsort(length[keep], kind="stable")]
+    way, seg, seg_len, length = way[order], seg[order], seg_len[order], length[order]
+    C = len(order)
+    n = max(2, int(np.ceil(length.max() / h)) + 1)
+    steps = int(np.floor(sc.horizon / dt + 1e-9)) + 1
+    last = min(steps - 1, int(np.floor(path.t_goal / dt + 1e-9)))
+    # flags: free and reachable per (step, candidate, point); the obstacles' frames per step
+    need = (last + 1) * (2 * C * n + 8 * 18 * len(sc.obstacles))
+    if need > max_bytes:
+        raise MemoryError(f"the near-direct routes at h = {h:g}, dt = {dt:g} s need about "
+                          f"{need / 2**20:.0f} MiB (limit {max_bytes / 2**20:.0f} MiB)")
+    arc = np.linspace(0.0, 1.0, n)[None, :] * length[:, None]  # (C, n) [length]
+    first = arc <= seg_len[:, :1]
+    off = np.where(first, arc, arc - seg_len[:, :1]) / np.where(first, seg_len[:, :1],
+                                                                 seg_len[:, 1:])
+    pts = np.where(first[..., None], way[:, :1] + off[..., None] * seg[:, :1],
+                   way[:, 1:2] + off[..., None] * seg[:, 1:])  # (C, n, 2)
+    ts = dt * np.arange(steps)
+    grow = objective.margin + 0.5 * h if clearance is None else nonneg("clearance", clearance)
+    grid = objective.safe_set.grid(sc.obstacles, ts[:last + 1], grow)
+    reach = np.hypot(grid.half_u, grid.half_v)  # (O, K)
+    # Each obstacle's centre in the segment's frame: along a (from the start), lateral l.
+    rel_x, rel_y = grid.xc - start[0], grid.yc - start[1]
+    a_c = rel_x * along[0] + rel_y * along[1]
+    l_c = rel_x * side[0] + rel_y * side[1]
+    free = np.ones((last + 1, C, n), dtype=bool)
+    rx, ry = pts[..., 0] - start[0], pts[..., 1] - start[1]
+    p_along, p_lat = rx * along[0] + ry * along[1], rx * side[0] + ry * side[1]  # (C, n)
+    for c in range(C):
+        lat = p_lat[c]
+        lo, hi = min(0.0, lat.min()), max(0.0, lat.max())
+        oi, ki = np.nonzero((l_c > lo - reach) & (l_c < hi + reach)
+                            & (a_c > -reach) & (a_c < length[c] + reach))
+        if not oi.size:
+            continue
+        r_ok = reach[oi, ki]
+        i0 = np.searchsorted(p_along[c], a_c[oi, ki] - r_ok, side="left")
+        i1 = np.searchsorted(p_along[c], a_c[oi, ki] + r_ok, side="right")
+        cnt = np.maximum(i1 - i0, 0)
+        if not cnt.sum():
+            continue
+        pair = np.repeat(np.arange(oi.size), cnt)
+        idx = i0[pair] + (np.arange(pair.size) - np.repeat(np.cumsum(cnt) - cnt, cnt))
+        o, k = oi[pair], ki[pair]
+        u, v = grid.body(pts[c, idx, 0], pts[c, idx, 1], o, k)
+        inside = grid.values(u, v, o, k) > 0
+        free[k[inside], c, idx[inside]] = False
+    goal_free_after = _goal_clear_from(objective, ts)
+    r = int(np.floor(v_max * dt * (n - 1) / length.max() + 1e-9))
+    if r < 1:
+        return None  # the step cannot move the robot one point: a finer time step is needed
+    at = np.zeros((last + 1, C, n), dtype=bool)
+    at[0, :, 0] = free[0, :, 0]
+    arrival = np.full(C, -1)
+    for k in range(1, last + 1):
+        prev = np.zeros((C, n + 2 * r), dtype=bool)
+        prev[:, r:r + n] = at[k - 1]
+        window = prev[:, :n].copy()
+        for m in range(1, 2 * r + 1):
+            window |= prev[:, m:m + n]
+        at[k] = window & free[k]
+        arrives = getattr(path, "free_arrival", True) or k == last
+        if arrives and goal_free_after[k]:
+            arrival[(arrival < 0) & at[k, :, -1]] = k
+        at[k, arrival >= 0] = False  # arrived: stop spreading
+        alive = np.flatnonzero(at[k].any(axis=1) | (arrival >= 0))
+        if not alive.size or arrival[alive[0]] >= 0:
+            break  # the shortest that can still arrive has arrived, or nothing moves
+    done = np.flatnonzero(arrival >= 0)
+    if not done.size:
+        return None
+    c = int(done[0])  # the shortest candidate that arrives
+    k_end = int(arrival[c])
+    idx = [n - 1]
+    for k in range(k_end, 0, -1):  # back through the steps, as far back as allowed
+        i = idx[-1]
+        lo = max(0, i - r)
+        back = np.flatnonzero(at[k - 1, c, lo:min(n, i + r + 1)]) + lo
+        idx.append(int(back[0]))
+    idx = _straighten(np.array(idx[::-1], dtype=float), free[:, c])
+    # positions at fractional indices: on the route between its points
+    i_lo = np.minimum(np.floor(idx).astype(int), n - 2)
+    frac = (idx - i_lo)[:, None]
+    xy = pts[c, i_lo] + frac * (pts[c, i_lo + 1] - pts[c, i_lo])
+    out = np.column_stack([ts[:k_end + 1], xy])
+    out[0, 1:], out[-1, 1:] = start, goal
+    return out
+
+
+def _straighten(idx, free):
+    """A timing ``idx`` (the route's point index at each step) made piecewise constant in
+    speed: from each kept step, the latest later step that a constant speed reaches with
+    every step in between on a free point (its index rounded to the nearest, ``free``
+    ``(steps, n)``).  The first and the last step are kept; a step is always reachable from
+    the one before it, so the loop ends."""
+    K = idx.size
+    out = idx.copy()
+    i = 0
+    while i < K - 1:
+        js = np.arange(i + 2, K)
+        best = i + 1
+        if js.size:
+            jj, ll = np.nonzero((np.arange(K)[None, :] > i) & (np.arange(K)[None, :] < js[:, None]))
+            j = js[jj]
+            pos = idx[i] + (idx[j] - idx[i]) * (ll - i) / (j - i)
+            bad = ~free[ll, np.rint(pos).astype(int)]
+            blocked = np.zeros(js.size, dtype=bool)
+            np.logical_or.at(blocked, jj, bad)
+            ok = np.flatnonzero(~blocked)
+            if ok.size:
+                best = int(js[ok[-1]])
+        steps = np.arange(i, best + 1)
+        out[i:best + 1] = idx[i] + (idx[best] - idx[i]) * (steps - i) / (best - i)
+        i = best
     return out
 
 
