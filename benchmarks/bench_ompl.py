@@ -241,6 +241,9 @@ GOAL_SAMPLES = 1_000_000  # maxSampleCount: no practical cap on goal samples
 CONFIGS = (("ours", 0.0), ("RRTConnect", 1.0), ("RRTstar", 1.0),
            ("RRTstar", 5.0), ("paper-length", 0.0))  # (planner, budget [s]; ours: none)
 OURS = {"order": 4, "control_points": 7, "free_arrival": True}  # our family (run_ours)
+#: [s] ours' time budget (plan's time_budget): the budget of RRT* and InformedRRT*.  No seed
+#: route starts after it, and the GA fallback, if every route failed, gets what is left.
+OURS_BUDGET = 5.0
 # The paper's own family (linear spline, 3 free knots per axis, arrival at 7 s) minimising
 # length instead of the paper's fitness, with scipy's DE (issue 18): what the family can do.
 PAPER_LENGTH = {"cost": "length", "minimizer": "de", "margin": 0.003}
@@ -868,7 +871,8 @@ def run_ours(seed, name="ours", scene="paper"):
     JSON-able dict.
 
     ``"ours"`` (``OURS``): a clamped cubic B-spline with 7 control points and a free arrival
-    time, minimising the length (``plan(..., path=bspline_path(...), v_max=V_MAX)``).
+    time, minimising the length, with RRT*'s budget (``plan(..., path=bspline_path(...),
+    v_max=V_MAX, time_budget=OURS_BUDGET)``).
     ``"paper-length"`` (``PAPER_LENGTH``): the paper's family minimising length with DE
     (``plan(..., cost="length", minimizer="de", margin=0.003, v_max=V_MAX)``).  The path
     is recorded as ``[t, x, y]`` rows every 0.01 s (for the figure); the analysis uses the
@@ -881,7 +885,7 @@ def run_ours(seed, name="ours", scene="paper"):
     t_enter = time.perf_counter()
     sc = scenario_from_spec(scene)
     family = _our_family(sc, name)
-    options = {} if name == "ours" else PAPER_LENGTH
+    options = {"time_budget": OURS_BUDGET} if name == "ours" else PAPER_LENGTH
     t0 = time.perf_counter()
     res = plan(sc, rng=seed, path=family, v_max=V_MAX, **options)
     return {"planner": name, "scene": scene, "seed": seed, "budget": 0.0,

@@ -168,9 +168,11 @@ def test_a_warm_start_from_the_previous_plan_is_refined_and_kept():
     assert warm.certified and [e["route"] for e in warm.seed_routes] == ["warm"]
     assert warm.seed_routes[0]["chosen"] and "seed route 'warm'" in warm.message
     assert warm.path_length <= cold.path_length + 1e-6
-    # the minimizer's contract: the GA's best is never worse than its warm start
+    # the minimizer's contract: the GA's best is never worse than its warm start (its
+    # history; the refinement after it minimises the penalised length, not this fitness)
     res = plan(sc, path=fam, v_max=1.5, rng=0, seed=None, x0=cold.x, max_generations=3)
-    assert res.fun <= Objective(sc, fam, v_max=1.5)(cold.x[None])[0] + 1e-12
+    start_fitness = Objective(sc, fam, v_max=1.5)(cold.x[None])[0]
+    assert np.all(res.history["best"] <= start_fitness + 1e-12)
 
 
 def test_problem_takes_the_issues_positional_order():

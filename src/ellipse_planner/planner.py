@@ -110,6 +110,12 @@ SEED_WARM_ITER = 200  # (the weights before the last only bring the start near: 
 MAX_REFINE_ITERATIONS = 100_000  # plan's refine_iterations: a cap, not a way to hang
 N_SEED_CERTIFIED = 1  # the seed stage stops after this many certified routes (the cheapest wins)
 MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x, 4x margin
+#: [s] A route whose path, after the refinement's first weight, still has samples inside the
+#: sets themselves (not the margin) for this long in all is given up there: the last weight
+#: never pulled such a route out in the gallery's runs (crowds of 50 and 200, the narrow gap;
+#: 10 seeds each, 26 routes of 75 samples or more, none certified; of the routes inside for
+#: at most 0.07 s, 11 of 29 certified).  The next route is tried at once.
+ABANDON_INSIDE = 0.075
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
 
 
@@ -155,16 +161,34 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     routes, found = [], []
     blocked = objective_at(0.0)  # the sets themselves, at the objective's samples
 
+    def deep(z, inside):
+        """Whether the refinement goes on from ``z``: its samples inside the sets are under
+        :data:`ABANDON_INSIDE` seconds in all (else their time is put in ``inside``)."""
+        held = float(blocked.collisions(z[None])[0]) * blocked.dt
+        if held >= ABANDON_INSIDE:
+            inside.append(held)
+            return False
+        return True
+
     def attempt(entry, rows, start=None):
         """Fit (or take ``start``), refine and certify one route; record how it ended in
         ``entry``."""
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
             first = fit_to_samples(path, rows, scenario.domain) if start is None else start
+            inside = []
             x = refine(obj, first, v_max=v_max, max_iter=iterations[0],
-                       warm_max_iter=iterations[1])
-            cert = problem.certify(x)
+                       warm_max_iter=iterations[1], keep_going=lambda z: deep(z, inside))
             m = margin
+            if inside:
+                cost_x = _path_cost(obj, x)
+                entry.update(certified=False, cost=cost_x, margin=m, converged=False,
+                             message=f"given up: inside the sets for {inside[0]:.3g} s of "
+                                     f"samples after the first weight")
+                if unproved is not None:
+                    unproved.append((cost_x, x))
+                return
+            cert = problem.certify(x)
             for _ in range(MARGIN_BUMPS):
                 if cert.certified or cert.reason == "speed limit" or m == 0:
                     break

@@ -592,7 +592,7 @@ def fit_to_samples(path, rows, domain):
 
 
 def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e-7,
-           max_iter=500, warm_max_iter=None):
+           max_iter=500, warm_max_iter=None, keep_going=None):
     """Shorten a :class:`~ellipse_planner.paths.BSplinePath` path locally (module docstring).
 
     For each weight ``w`` in turn, minimises the smooth function
@@ -638,6 +638,12 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
     warm_max_iter : int, optional
         Newton iterations of each earlier weight's run (default ``max_iter``); reaching it
         does not warn (the last weight's run starts from wherever it stopped).
+    keep_going : callable, optional
+        Called with the parameters after each weight's run but the last that stopped by its
+        tolerances (not by ``warm_max_iter``); when it returns False the refinement stops
+        there and returns them (the planner's seed stage gives up a route that is still deep
+        inside the sets at a minimum of the first weight: :data:`~ellipse_planner.planner.
+        ABANDON_INSIDE`).
 
     Returns
     -------
@@ -789,9 +795,12 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         # the weights before the last only bring the start near the last one's minimum
         last = i == len(weights) - 1
         tol = gtol if last else max(gtol, WARM_GTOL)
+        info = {}
         x = _newton(lambda z, h, w=w: evaluate(z, w, h), x, lo, hi, gtol=tol,
                     max_iter=max_iter if last else min(max_iter, warm_max_iter),
-                    ftol=FTOL if last else WARM_FTOL, warn=last)
+                    ftol=FTOL if last else WARM_FTOL, warn=last, info=info)
+        if not last and keep_going is not None and not info["capped"] and not keep_going(x):
+            break
     return x
 
 
@@ -841,7 +850,7 @@ class _NearPairs:
         return ci[keep], cj[keep]
 
 
-def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True):
+def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None):
     """Minimise ``fun(x, hessian)`` on the box ``[lo, hi]`` from ``x`` (:func:`refine`).
 
     Each iteration solves ``(H_FF + lam D) d = -g_F`` on the free variables ``F`` (those not on
@@ -850,8 +859,11 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True):
     after a success and grows tenfold after a failure.  Stops when every free gradient
     component is at most ``gtol``, or when ``lam`` has grown so far that the step is below
     rounding (the function is then flat to rounding near ``x``).  Fixed-order arithmetic
-    throughout (:func:`~ellipse_planner.fixed_order.cholesky_solve`).
+    throughout (:func:`~ellipse_planner.fixed_order.cholesky_solve`).  ``info`` (a dict, if
+    given) gets ``"capped"``: whether the run stopped at ``max_iter``.
     """
+    info = {} if info is None else info
+    info["capped"] = False
     f, g, H = fun(x, True)
     lam = 1e-3
     small = 0  # consecutive accepted steps that lowered f by at most ftol (relative)
@@ -885,6 +897,7 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True):
         if small >= 2:
             return x
         f, g, H = fun(x, True)
+    info["capped"] = True
     if not warn:
         return x
     warnings.warn(f"refine: no convergence to gtol = {gtol:g} in {max_iter} iterations; the "
