@@ -86,11 +86,14 @@ LATTICE_JITTER = 0.2  # +-20 % on the lattice's spacing and step, drawn from the
 #: v_max (below 1 the fit lands inside the speed limit).  The first is the shortest lattice
 #: route at full speed, which is what the paper's scene is tuned on.
 #: ``"fine"`` halves the spacing and the step: gaps narrower than the lattice's clearance open.
+#: "fine" comes last: its lattice has four times the nodes and twice the layers of the others,
+#: and in the gallery's crowd of 200 "another route" certified on 5 seeds of 10 where "fine"
+#: certified on 3.
 SEED_ROUTES = (("shortest", 0.0, 0.5, False, 1.0, 1.0),
                ("brisk", 1e-2, 0.5, False, 1.0, LATTICE_SPEED),
-               ("fine", 1e-2, 0.5, False, 0.5, LATTICE_SPEED),
                ("wide berth", 1e-2, 2.0, False, 1.0, LATTICE_SPEED),
-               ("another route", 1e-2, 0.5, True, 1.0, LATTICE_SPEED))
+               ("another route", 1e-2, 0.5, True, 1.0, LATTICE_SPEED),
+               ("fine", 1e-2, 0.5, False, 0.5, LATTICE_SPEED))
 #: The direct route, tried first when the cost is the length: the straight segment, timed
 #: (:func:`~ellipse_planner.refine.line_seed`); no path is shorter.  A label, the clearance
 #: beyond the margin [its spacings], its spacing as a share of the lattice's, its top speed
@@ -510,12 +513,14 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
           shorter), then the shortest near-direct detour that some timing keeps off them
           (:data:`DETOUR_ROUTE`, :func:`~ellipse_planner.refine.detour_seed`), then the
           space-time lattice routes of :data:`SEED_ROUTES` (the shortest,
-          a brisk one, one on a finer lattice, one with a wider berth, one that must differ
-          from the first: another side or another timing;
+          a brisk one, one with a wider berth, one that must differ from the first: another
+          side or another timing, one on a finer lattice;
           :func:`~ellipse_planner.refine.space_time_seed`), each fitted, refined locally
           (:func:`~ellipse_planner.refine.refine`) and certified, refined again at a doubled
           margin when it cuts a corner between samples (not when it stays inside a set at a
-          sample, which a margin does not fix); it keeps the cheapest certified one of the
+          sample, which a margin does not fix), and given up after the first weight when it
+          is still deep inside the sets (:data:`ABANDON_INSIDE`); it keeps the cheapest
+          certified one of the
           first :data:`N_SEED_CERTIFIED`.  Only when every route fails does the minimizer
           run, as a fallback (``fallback`` in the result, and ``progress`` is told); its best
           few members are refined too;

@@ -11,7 +11,9 @@ cubic spline with a free arrival time (:class:`~ellipse_planner.paths.BSplinePat
    exact lattice optimum with a few array shifts per layer.  It picks the homotopy class
    and the timing: which side of each obstacle, and when.  Before it, for the length,
    :func:`line_seed` times the straight segment from the start to the goal (no path is
-   shorter) on the same principle, in one dimension.
+   shorter) on the same principle, in one dimension, and :func:`detour_seed` the shortest
+   of a few near-direct bends of it (the path-velocity decomposition: a geometry first,
+   then its timing).
 2. :func:`fit_to_samples` turns that polyline into the family's parameters (least squares
    on the control points, the lattice path's arrival time), and :func:`refine` shortens it
    locally: a smooth penalty on the sampled safe sets (grown by the objective's margin, plus
@@ -22,13 +24,12 @@ Neither step proves anything: the planner certifies the result
 (:func:`~ellipse_planner.certify.certify`) and checks its speed bound, and falls back on the
 minimizer when the seed does not certify.
 
-What is guaranteed across machines: the lattice and the direct route use element-wise
-arithmetic and comparisons only, and the fit and the refinement compute every product in a
-fixed order
-(:mod:`~ellipse_planner.fixed_order`) with no BLAS or LAPACK call, so the refined
-parameters are the same **bit for bit** under every OpenBLAS kernel and numpy SIMD level
-(``tests/test_blas_kernels.py`` checks Prescott, Sandybridge, Haswell and SkylakeX, and numpy
-without its AVX2 and AVX-512 paths).  Where a run stops (a gradient tolerance, steps that gain
+What is guaranteed across machines: the lattice, the direct route and the detours use
+element-wise arithmetic and comparisons only, and the fit and the refinement compute every
+product in a fixed order (:mod:`~ellipse_planner.fixed_order`) with no BLAS or LAPACK call,
+so the refined parameters are the same **bit for bit** under every OpenBLAS kernel and numpy
+SIMD level (``tests/test_blas_kernels.py`` checks Prescott, Sandybridge, Haswell and SkylakeX,
+and numpy without its AVX2 and AVX-512 paths).  Where a run stops (a gradient tolerance, steps that gain
 less than 1e-10 of the function, or the seed stage's cap on iterations) is decided by those
 same bits, so it is the same everywhere too.
 """
