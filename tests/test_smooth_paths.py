@@ -618,6 +618,32 @@ def test_detour_is_the_shortest_timed_bend_around_a_post_on_the_line():
     assert "near-direct detour" in res.message
 
 
+def test_a_time_budget_holds_the_fallback_and_says_so(monkeypatch):
+    # Every seed route fails (none is tried): the GA fallback runs.  With no time left it
+    # stops after its first generation, refines its best member only, and says so; with
+    # time it refines its three best members.
+    from ellipse_planner import planner
+
+    monkeypatch.setattr(planner, "SEED_ROUTES", ())
+    monkeypatch.setattr(planner, "DIRECT_ROUTE", None)
+    monkeypatch.setattr(planner, "DETOUR_ROUTE", None)
+    fam = bspline_path(SC)
+    refined = []
+    real = planner.refine
+    monkeypatch.setattr(planner, "refine", lambda *a, **k: refined.append(1) or real(*a, **k))
+    said = []
+    res = plan(SC, rng=0, path=fam, v_max=1.5, time_budget=0.0, progress=said.append,
+               max_attempts=1)
+    assert res.fallback and res.fallback_runs == 1 and res.nit <= 1
+    assert len(refined) == 1
+    assert any("running the ga fallback" in m for m in said)
+    assert any("budget spent, 1 of 3 best members refined" in m for m in said)
+    refined.clear()
+    res = plan(SC, rng=0, path=fam, v_max=1.5, time_budget=600.0, max_attempts=1,
+               max_generations=3)
+    assert res.fallback and len(refined) == 3
+
+
 def test_strategy_lattice_is_the_seed_stage_without_a_fallback():
     # Where a seed route certifies, "lattice" returns what "lattice+refine" returns, bit for
     # bit; where none can (a goal inside a standing obstacle for the whole horizon), it

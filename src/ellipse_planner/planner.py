@@ -64,8 +64,14 @@ from .checks import check_count, check_rng, nonneg_number, pair, positive, real_
 from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import resolve_path
-from .refine import (detour_seed, fit_to_samples, lattice_spacing, line_seed, refine,
-                     space_time_seed)
+from .refine import (
+    detour_seed,
+    fit_to_samples,
+    lattice_spacing,
+    line_seed,
+    refine,
+    space_time_seed,
+)
 from .safe_sets import get_safe_set
 from .scenario_model import check_scenario
 
@@ -284,12 +290,18 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     return x, cert
 
 
-def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress):
-    """The minimizer, stopped after ``budget`` seconds, its best members refined; certified.
+def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, reserve=0.0):
+    """The minimizer, its best members refined; certified; within ``budget`` seconds.
+
+    The GA stops ``reserve`` seconds before the budget ends (the time the seed stage took to
+    refine and certify a route: what refining and certifying its best member will take).
+    Its best member is always refined; the next ones (up to :data:`N_REFINE`) only while
+    the budget lasts, and the population is searched for a certified member only then too.
 
     Returns ``(x or None, certificate or None, minimizer result)``.
     """
     t0 = time.perf_counter()
+    deadline = t0 + budget
     user_callback = options.get("callback")
     last = [t0]
 
@@ -297,10 +309,10 @@ def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress):
         now = time.perf_counter()
         if progress is not None and now - last[0] >= 1.0:
             last[0] = now
-            progress(f"minimizer fallback: {now - t0:.0f} s of {budget:g} s, "
+            progress(f"minimizer fallback: {now - t0:.0f} s of {budget:.1f} s, "
                      f"best fitness {float(np.min(res.fun)):.5g}")
         stop = user_callback(res) if user_callback is not None else None
-        return bool(stop) or now - t0 > budget
+        return bool(stop) or now - t0 > budget - reserve
 
     opts = dict(options)
     if fmin is ga.minimize:  # the GA stops when its callback says so (a budget for DE: max_nfev)
@@ -314,10 +326,18 @@ def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress):
             top.append(x)
         if len(top) == N_REFINE:
             break
-    refined = np.array([refine(obj, x, v_max=problem.v_max) for x in top])
+    refined = []
+    for x in top:
+        if refined and time.perf_counter() > deadline:
+            if progress is not None:
+                progress(f"minimizer fallback: budget spent, {len(refined)} of {len(top)} "
+                         f"best members refined")
+            break
+        refined.append(refine(obj, x, v_max=problem.v_max))
+    refined = np.array(refined)
     chosen, cert = problem.repair(refined, obj(refined), obj, n_certify=n_certify,
                                   sampled_safe_only=False)
-    if chosen is None:
+    if chosen is None and time.perf_counter() <= deadline:
         chosen, cert = problem.repair(pop, pop_fun, obj, n_certify=n_certify)
     return chosen, cert, res
 
@@ -732,10 +752,14 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
     chosen = cert = res = None
     m, runs = margin, 0
     unproved = []
+    reserve = 0.0  # [s] what a route's refinement and certificate took in the seed stage
     if seed_stage:
         chosen, cert = _seed_stage(problem, problem.objective, m, run.gen, run.tried,
                                    t_start + run.budget, run.x0, unproved, run.iterations,
                                    run.routes)
+        refined_routes = sum("certified" in e for e in run.tried)
+        if refined_routes:
+            reserve = (time.perf_counter() - t_start) / refined_routes
     if chosen is None and not fallback:
         # no fallback: the cheapest refined route, or the straight segment if none was found
         path = problem.path
@@ -756,7 +780,8 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
                    if seed_stage else f"strategy 'population+refine': running the {run.name}")
             run.progress(f"{how} (margin {m:g}, budget {max(left, 0):.0f} s)")
         chosen, cert, res = _fallback(problem, problem.objective(m), run.fmin, run.gen,
-                                      run.options, run.n_certify, max(left, 0.0), run.progress)
+                                      run.options, run.n_certify, max(left, 0.0), run.progress,
+                                      reserve=min(reserve, 0.5 * max(left, 0.0)))
         run.nit += int(getattr(res, "nit", 0))
         run.nfev += int(getattr(res, "nfev", 0))
         if chosen is None:

@@ -29,9 +29,9 @@ element-wise arithmetic and comparisons only, and the fit and the refinement com
 product in a fixed order (:mod:`~ellipse_planner.fixed_order`) with no BLAS or LAPACK call,
 so the refined parameters are the same **bit for bit** under every OpenBLAS kernel and numpy
 SIMD level (``tests/test_blas_kernels.py`` checks Prescott, Sandybridge, Haswell and SkylakeX,
-and numpy without its AVX2 and AVX-512 paths).  Where a run stops (a gradient tolerance, steps that gain
-less than 1e-10 of the function, or the seed stage's cap on iterations) is decided by those
-same bits, so it is the same everywhere too.
+and numpy without its AVX2 and AVX-512 paths).  Where a run stops (a gradient tolerance,
+steps that gain less than 1e-10 of the function, or the seed stage's cap on iterations) is
+decided by those same bits, so it is the same everywhere too.
 """
 
 from __future__ import annotations
