@@ -146,7 +146,7 @@ def _warm(path, x0, bounds):
 
 
 def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, unproved=None,
-                iterations=(SEED_MAX_ITER, SEED_WARM_ITER), only=None):
+                iterations=(SEED_MAX_ITER, SEED_WARM_ITER), only=None, durations=None):
     """The warm start (``x0``, if given: refined and certified, and the answer when it is
     certified), then the direct route (:data:`DIRECT_ROUTE`), the near-direct detour
     (:data:`DETOUR_ROUTE`) and the lattice routes of :data:`SEED_ROUTES`, each fitted,
@@ -157,7 +157,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     refined route that did not certify to ``unproved`` (if given).  ``iterations`` caps each
     refinement's Newton iterations: the last weight's and each earlier one's.  No new route starts
     after ``deadline`` (a ``time.perf_counter()`` value); only the routes labelled in
-    ``only`` are tried (None: all).
+    ``only`` are tried (None: all).  ``durations`` (a list, if given) gets the seconds each
+    route's fit, refinements and certificates took.
     """
     scenario, v_max = problem.scenario, problem.v_max
     obj = objective_at(margin)
@@ -182,6 +183,14 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     def attempt(entry, rows, start=None):
         """Fit (or take ``start``), refine and certify one route; record how it ended in
         ``entry``."""
+        began = time.perf_counter()
+        try:
+            _attempt(entry, rows, start)
+        finally:
+            if durations is not None:
+                durations.append(time.perf_counter() - began)
+
+    def _attempt(entry, rows, start):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
             first = fit_to_samples(path, rows, scenario.domain) if start is None else start
@@ -290,13 +299,17 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     return x, cert
 
 
-def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, reserve=0.0):
+def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, reserve=0.0,
+              iterations=(SEED_MAX_ITER, SEED_WARM_ITER)):
     """The minimizer, its best members refined; certified; within ``budget`` seconds.
 
-    The GA stops ``reserve`` seconds before the budget ends (the time the seed stage took to
-    refine and certify a route: what refining and certifying its best member will take).
-    Its best member is always refined; the next ones (up to :data:`N_REFINE`) only while
+    The GA stops ``reserve`` seconds before the budget ends (the longest the seed stage
+    took to refine and certify a route: what refining and certifying its best member may
+    take), or a generation before, when the next would end after that.  Its best member is
+    always refined; the next ones (up to :data:`N_REFINE`) only while
     the budget lasts, and the population is searched for a certified member only then too.
+    Each refinement has the seed stage's caps on its Newton iterations (``iterations``), so
+    it takes about what a route's took.
 
     Returns ``(x or None, certificate or None, minimizer result)``.
     """
@@ -304,15 +317,17 @@ def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, res
     deadline = t0 + budget
     user_callback = options.get("callback")
     last = [t0]
+    previous = [t0]  # the last generation's end
 
     def callback(res):
         now = time.perf_counter()
+        generation, previous[0] = now - previous[0], now
         if progress is not None and now - last[0] >= 1.0:
             last[0] = now
             progress(f"minimizer fallback: {now - t0:.0f} s of {budget:.1f} s, "
                      f"best fitness {float(np.min(res.fun)):.5g}")
         stop = user_callback(res) if user_callback is not None else None
-        return bool(stop) or now - t0 > budget - reserve
+        return bool(stop) or now - t0 + generation > budget - reserve
 
     opts = dict(options)
     if fmin is ga.minimize:  # the GA stops when its callback says so (a budget for DE: max_nfev)
@@ -333,7 +348,8 @@ def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, res
                 progress(f"minimizer fallback: budget spent, {len(refined)} of {len(top)} "
                          f"best members refined")
             break
-        refined.append(refine(obj, x, v_max=problem.v_max))
+        refined.append(refine(obj, x, v_max=problem.v_max, max_iter=iterations[0],
+                              warm_max_iter=iterations[1]))
     refined = np.array(refined)
     chosen, cert = problem.repair(refined, obj(refined), obj, n_certify=n_certify,
                                   sampled_safe_only=False)
@@ -554,10 +570,14 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         The old name of the choice: ``"lattice"`` is the default strategy, ``None`` is
         ``"population+refine"`` for a refinable family (a DeprecationWarning says so).
     time_budget : float, optional
-        Seconds [s] the smooth pipeline may take (default :data:`FALLBACK_BUDGET`): no new
-        lattice route starts once it is spent, the GA fallback stops at its first generation
-        past it, and no further margin-doubling run starts; the best certified path found
-        is returned, or the failure with its reason.
+        Seconds [s] the smooth pipeline may take, from the call (each further start of
+        ``n_starts`` from its own beginning; default :data:`FALLBACK_BUDGET`): no new seed
+        route starts once it is spent; the GA fallback stops early enough to refine and
+        certify its best member by then (it leaves the longest a seed route's refinement and
+        certificate took, and a generation), refines its next best members only while time
+        is left, and no further margin-doubling run starts; the best certified path found
+        is returned, or the failure with its reason.  A refinement is never cut short, so
+        the budget can be overrun by about one route's refinement.
     progress : callable, optional
         ``progress(message)`` is called when the fallback starts and about once a second
         while it runs (the command line prints these to stderr).
@@ -675,7 +695,7 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     run = _Run(problem=problem, fmin=fmin, name=name, options=options, gen=gen,
                n_certify=n_certify, attempts=1 if mode == "paper" else max_attempts,
                budget=budget, progress=progress, x0=x0, mode=mode, iterations=iterations,
-               routes=frozenset(seed_routes))
+               routes=frozenset(seed_routes), started=t_start)
     best = None  # (not certified, fun), start
     start_funs = []
     for _ in range(n_starts):
@@ -710,6 +730,7 @@ class _Run:
     iterations: tuple = (SEED_MAX_ITER, SEED_WARM_ITER)  # the seed stage's Newton caps
     routes: frozenset = None  # the seed routes to try, by label (None: all)
     tried: list = field(default_factory=list)  # every seed route tried, over the starts
+    started: float | None = None  # plan's call (perf_counter): the first start's budget
     nit: int = 0
     nfev: int = 0
     fallback_runs: int = 0
@@ -748,18 +769,17 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
     """The smooth strategies: the seed stage (``seed_stage``), then (``fallback``) the
     budgeted minimizer with its best members refined, the margin doubling."""
     problem = run.problem
-    t_start = time.perf_counter()
+    t_start = time.perf_counter() if run.started is None else run.started
+    run.started = None  # a further start's budget runs from its own beginning
     chosen = cert = res = None
     m, runs = margin, 0
     unproved = []
-    reserve = 0.0  # [s] what a route's refinement and certificate took in the seed stage
+    durations = []  # [s] each seed route's refinements and certificates
     if seed_stage:
         chosen, cert = _seed_stage(problem, problem.objective, m, run.gen, run.tried,
                                    t_start + run.budget, run.x0, unproved, run.iterations,
-                                   run.routes)
-        refined_routes = sum("certified" in e for e in run.tried)
-        if refined_routes:
-            reserve = (time.perf_counter() - t_start) / refined_routes
+                                   run.routes, durations)
+    reserve = max(durations, default=0.0)  # what refining a fallback's member may take
     if chosen is None and not fallback:
         # no fallback: the cheapest refined route, or the straight segment if none was found
         path = problem.path
@@ -781,7 +801,8 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
             run.progress(f"{how} (margin {m:g}, budget {max(left, 0):.0f} s)")
         chosen, cert, res = _fallback(problem, problem.objective(m), run.fmin, run.gen,
                                       run.options, run.n_certify, max(left, 0.0), run.progress,
-                                      reserve=min(reserve, 0.5 * max(left, 0.0)))
+                                      reserve=min(reserve, 0.5 * max(left, 0.0)),
+                                      iterations=run.iterations)
         run.nit += int(getattr(res, "nit", 0))
         run.nfev += int(getattr(res, "nfev", 0))
         if chosen is None:
