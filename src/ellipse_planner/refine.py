@@ -546,23 +546,30 @@ def _straighten(idx, free):
     speed: from each kept step, the latest later step that a constant speed reaches with
     every step in between on a free point (its index rounded to the nearest, ``free``
     ``(steps, n)``).  The first and the last step are kept; a step is always reachable from
-    the one before it, so the loop ends."""
+    the one before it, so the loop ends.  The later steps are tested a block at a time, the
+    latest first, in blocks of at most :data:`_BLOCK` (step, step in between) pairs."""
     K = idx.size
     out = idx.copy()
     i = 0
     while i < K - 1:
-        js = np.arange(i + 2, K)
         best = i + 1
-        if js.size:
-            jj, ll = np.nonzero((np.arange(K)[None, :] > i) & (np.arange(K)[None, :] < js[:, None]))
-            j = js[jj]
-            pos = idx[i] + (idx[j] - idx[i]) * (ll - i) / (j - i)
-            bad = ~free[ll, np.rint(pos).astype(int)]
+        width = max(1, _BLOCK // max(1, K - i))  # later steps per block
+        hi = K
+        while hi > i + 2:
+            js = np.arange(max(i + 2, hi - width), hi)
+            ll = np.arange(i + 1, hi - 1)
+            inner = ll[None, :] < js[:, None]  # (j, l) pairs with i < l < j
+            jj, lk = np.nonzero(inner)
+            j, lv = js[jj], ll[lk]
+            pos = idx[i] + (idx[j] - idx[i]) * (lv - i) / (j - i)
+            bad = ~free[lv, np.rint(pos).astype(int)]
             blocked = np.zeros(js.size, dtype=bool)
             np.logical_or.at(blocked, jj, bad)
             ok = np.flatnonzero(~blocked)
             if ok.size:
                 best = int(js[ok[-1]])
+                break
+            hi = js[0]
         steps = np.arange(i, best + 1)
         out[i:best + 1] = idx[i] + (idx[best] - idx[i]) * (steps - i) / (best - i)
         i = best
