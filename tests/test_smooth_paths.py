@@ -582,7 +582,7 @@ def test_direct_route_is_the_timed_segment_and_plans_the_crossing_straight():
 def test_detour_is_the_shortest_timed_bend_around_a_post_on_the_line():
     # A standing post on the start-goal segment blocks the direct route at every timing; a
     # bend at the midpoint passes it.  The detour is a valid timed polyline (ends, forward
-    # time, speed, clear of the grown sets at its times), at most 1.8 % longer than the
+    # time, speed, clear of the grown sets at its times), at most 1.6 % longer than the
     # segment, the same rows twice, memory-checked; the planner takes it, and certifies it.
     import dataclasses
 
@@ -603,7 +603,14 @@ def test_detour_is_the_shortest_timed_bend_around_a_post_on_the_line():
     assert np.max(np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)) <= 0.9 + 1e-9
     dist = float(np.hypot(*np.subtract(sc.goal, sc.start)))
     polyline = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
-    assert dist < polyline <= 1.018 * dist
+    assert dist < polyline <= 1.017 * dist
+    # the shortest bend that passes wins: the smaller ones do not pass, and the rows bend by
+    # the first that does (3 % of the distance, at the midpoint)
+    assert detour_seed(obj, v_max=0.9, offsets=(0.005, 0.01, 0.02)) is None
+    assert detour_seed(obj, v_max=0.9, offsets=(0.03,)) is not None
+    d = np.subtract(sc.goal, sc.start) / dist
+    lateral = np.abs((xy[:, 0] - sc.start[0]) * d[1] - (xy[:, 1] - sc.start[1]) * d[0])
+    assert lateral.max() == pytest.approx(0.03 * dist, abs=0.005)  # the corner between points
     grid = obj.safe_set.grid(sc.obstacles, t, obj.margin)
     idx = np.arange(t.size)
     u, v = grid.body(xy[:, 0], xy[:, 1], 0, idx)

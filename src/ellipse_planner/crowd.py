@@ -103,7 +103,8 @@ PLAN_MARGIN = 2.0  # [m] the planning domain: the robot and its sub-goal, padded
 WARM_SPEED = 0.9  # the warm start keeps to this share of v_max (the refinement aims inside)
 #: The seed routes a step tries (plan's seed_routes): all but "fine", the half-spacing lattice,
 #: whose eight-fold work a 0.4 s step cannot afford; the same on every machine, unlike a
-#: time budget.
+#: time budget.  Nor "detour", the near-direct bends (issue 19): it came after the crowd
+#: benchmark, which was measured without it.
 STEP_ROUTES = ("direct", "shortest", "brisk", "wide berth", "another route")
 #: Newton iterations of a step's refinements (the last weight's, each earlier one's): a step
 #: has 0.4 s, and a capped refinement is certified like any other (plan's refine_iterations)

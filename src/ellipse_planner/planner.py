@@ -121,9 +121,9 @@ N_SEED_CERTIFIED = 1  # the seed stage stops after this many certified routes (t
 MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x, 4x margin
 #: [s] A route whose path, after the refinement's first weight, still has samples inside the
 #: sets themselves (not the margin) for this long in all is given up there: the last weight
-#: never pulled such a route out in the gallery's runs (crowds of 50 and 200, the narrow gap;
-#: 10 seeds each, 26 routes of 75 samples or more, none certified; of the routes inside for
-#: at most 0.07 s, 11 of 29 certified).  The next route is tried at once.
+#: never pulled such a route out in the gallery's runs (crowds of 50 and 200 and the narrow
+#: gap, 10 seeds each, every route tried: of 18 routes inside for 0.08 s or more none
+#: certified; of 28 inside for 0.01-0.07 s, 11 did).  The next route is tried at once.
 ABANDON_INSIDE = 0.075
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
 
@@ -306,8 +306,8 @@ def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, res
     The GA stops ``reserve`` seconds before the budget ends (the longest the seed stage
     took to refine and certify a route: what refining and certifying its best member may
     take), or a generation before, when the next would end after that.  Its best member is
-    always refined; the next ones (up to :data:`N_REFINE`) only while
-    the budget lasts, and the population is searched for a certified member only then too.
+    always refined; the next ones (up to :data:`N_REFINE`) only while the budget lasts, and
+    the population is searched for a certified member only then too.
     Each refinement has the seed stage's caps on its Newton iterations (``iterations``), so
     it takes about what a route's took.
 
@@ -556,10 +556,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
           margin when it cuts a corner between samples (not when it stays inside a set at a
           sample, which a margin does not fix), and given up after the first weight when it
           is still deep inside the sets (:data:`ABANDON_INSIDE`); it keeps the cheapest
-          certified one of the
-          first :data:`N_SEED_CERTIFIED`.  Only when every route fails does the minimizer
-          run, as a fallback (``fallback`` in the result, and ``progress`` is told); its best
-          few members are refined too;
+          certified one of the first :data:`N_SEED_CERTIFIED`.  Only when every route fails
+          does the minimizer run, as a fallback (``fallback`` in the result, and
+          ``progress`` is told), within the time budget; its best few members are refined
+          too;
         - ``"population+refine"``: that fallback alone (the minimizer, its best members
           refined), with no seed stage;
         - ``"lattice"``: the seed stage alone, with no fallback: the result is not certified
@@ -615,10 +615,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
     seed_routes : sequence of str, optional
         The seed stage's routes to try, by label: ``"direct"`` (:data:`DIRECT_ROUTE`),
         ``"detour"`` (:data:`DETOUR_ROUTE`) and those of :data:`SEED_ROUTES` (default all,
-        in that order; the warm start is always
-        tried).  A receding horizon with a deadline leaves out ``"fine"``, the half-spacing
-        lattice, which costs about eight times the others' work; like ``refine_iterations``
-        this bounds the work the same way on every machine.  An unknown label is a ValueError.
+        in that order; the warm start is always tried).  A receding horizon with a deadline
+        leaves out ``"fine"``, the half-spacing lattice, which costs about eight times the
+        others' work; like ``refine_iterations`` this bounds the work the same way on every
+        machine.  An unknown label is a ValueError.
     **options
         Passed to the minimizer (for the GA: ``population_size``, ``elite_count``,
         ``crossover_fraction``, ``mutation``, ``max_generations``,

@@ -393,7 +393,7 @@ def line_seed(objective, *, v_max, h=None, dt=None, clearance=None,
 
 #: The near-direct detours of :func:`detour_seed`: the waypoint's place along the start-goal
 #: segment (a share of it) and its offset to either side (a share of the start-goal
-#: distance).  The widest makes the route at most 1.8 % longer than the segment: real
+#: distance).  The widest makes the route 1.6 % longer than the segment: real
 #: detours are the lattice's (:func:`space_time_seed`).
 DETOUR_PLACES = (0.5,)
 DETOUR_OFFSETS = (0.01, 0.02, 0.03, 0.045, 0.065, 0.09)
