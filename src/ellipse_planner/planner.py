@@ -232,25 +232,16 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
         if found:
             entry["chosen"] = True
             return found[0][2], found[0][3]
-    if obj.cost == "length" and DIRECT_ROUTE is not None and (
-            only is None or DIRECT_ROUTE[0] in only):
-        label, extra, scale, speed = DIRECT_ROUTE
+    for route, seed in ((DIRECT_ROUTE, line_seed), (DETOUR_ROUTE, detour_seed)):
+        # for the length, the straight segment timed, then its near-direct bends, each only
+        # while nothing has certified (no bend is shorter than the segment)
+        if (obj.cost != "length" or route is None or found
+                or (only is not None and route[0] not in only)):
+            continue
+        label, extra, scale, speed = route
         try:
-            rows = line_seed(obj, v_max=speed * v_top, h=h * scale,
-                             clearance=margin + extra * h * scale)
-        except MemoryError as err:
-            tried.append({"route": label, "found": False, "skipped": str(err)})
-        else:
-            entry = {"route": label, "found": rows is not None}
-            tried.append(entry)
-            if rows is not None:
-                attempt(entry, rows)
-    if obj.cost == "length" and DETOUR_ROUTE is not None and not found and (
-            only is None or DETOUR_ROUTE[0] in only):
-        label, extra, scale, speed = DETOUR_ROUTE
-        try:
-            rows = detour_seed(obj, v_max=speed * v_top, h=h * scale,
-                               clearance=margin + extra * h * scale)
+            rows = seed(obj, v_max=speed * v_top, h=h * scale,
+                        clearance=margin + extra * h * scale)
         except MemoryError as err:
             tried.append({"route": label, "found": False, "skipped": str(err)})
         else:
