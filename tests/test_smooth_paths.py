@@ -617,6 +617,11 @@ def test_detour_is_the_shortest_timed_bend_around_a_post_on_the_line():
     assert not np.any(grid.values(u, v, 0, idx) > 0)
     with pytest.raises(MemoryError, match="near-direct routes"):
         detour_seed(obj, v_max=0.9, max_bytes=1000)
+    for bad, match in (({"places": (1.0,)}, "inside \\(0, 1\\)"), ({"places": ()}, "places"),
+                       ({"offsets": (0.02, -0.01)}, "positive"), ({"offsets": ()}, "offsets"),
+                       ({"offsets": (np.nan,)}, "finite")):
+        with pytest.raises(ValueError, match=match):
+            detour_seed(obj, v_max=0.9, **bad)
     assert detour_seed(Objective(dataclasses.replace(sc, obstacles=()), path), v_max=0.9) is None
     res = plan(sc, rng=0, path=path, v_max=1.5)
     chosen = [e["route"] for e in res.seed_routes if e.get("chosen")]

@@ -40,7 +40,7 @@ import warnings
 
 import numpy as np
 
-from .checks import nonneg, positive
+from .checks import finite, nonneg, positive
 from .fixed_order import cholesky_solve, dot, matmul, matvec
 from .geometry import body_frame
 from .safe_sets import BoxSet
@@ -426,10 +426,19 @@ def detour_seed(objective, *, v_max, h=None, dt=None, clearance=None, places=DET
 
     Raises
     ------
+    ValueError
+        When ``places`` are not inside (0, 1) or ``offsets`` not positive (either empty).
     MemoryError
         When the flags and tables would need more than ``max_bytes``.
     """
     v_max = positive("v_max", v_max)
+    places, offsets = finite("places", places).ravel(), finite("offsets", offsets).ravel()
+    if not places.size or np.any((places <= 0) | (places >= 1)):
+        raise ValueError(f"places must be shares of the segment inside (0, 1) (got "
+                         f"{places.tolist()})")
+    if not offsets.size or np.any(offsets <= 0):
+        raise ValueError(f"offsets must be positive shares of the distance (got "
+                         f"{offsets.tolist()})")
     sc, path = objective.scenario, objective.path
     start, goal = np.asarray(sc.start, dtype=float), np.asarray(sc.goal, dtype=float)
     dist = float(np.hypot(*(goal - start)))
