@@ -202,11 +202,23 @@ def uncertain_box(a, b, theta, h, k, theta_bound):
     6.4142 3.9552
     """
     a, b, theta, h, k, theta_bound = check_box_params(a, b, theta, h, k, theta_bound)
+    a_rb, b_rb = box_half_widths(a, b, theta, h, k, theta_bound)
+    return _scalar(a_rb), _scalar(b_rb)
+
+
+def box_half_widths(a, b, theta, h, k, theta_bound):
+    """:func:`uncertain_box`'s arithmetic on arguments already checked (float arrays that
+    broadcast, the bounds >= 0, ``theta`` finite): ``(a_rb, b_rb)`` as arrays, the same bits.
+
+    For callers that check once and evaluate often (an obstacle's box at every time it is
+    asked for: :meth:`~ellipse_planner.scenario_model.Obstacle.box`)."""
     c, s = np.abs(np.cos(theta)), np.abs(np.sin(theta))
-    a_rb = h * c + k * s + ellipse_extent(a, b, -theta_bound, theta_bound)
-    b_rb = h * s + k * c + ellipse_extent(b, a, -theta_bound, theta_bound)
+    a_rb = h * c + k * s + _extent(a, b, _end_terms(a, b, -theta_bound),
+                                   _end_terms(a, b, theta_bound))
+    b_rb = h * s + k * c + _extent(b, a, _end_terms(b, a, -theta_bound),
+                                   _end_terms(b, a, theta_bound))
     a_rb, b_rb = np.broadcast_arrays(a_rb, b_rb, theta)[:2]
-    return _scalar(np.array(a_rb)), _scalar(np.array(b_rb))
+    return np.array(a_rb), np.array(b_rb)
 
 
 def world_aabb(a, b, theta, h, k, theta_bound):

@@ -19,7 +19,7 @@ import numpy as np
 
 from .checks import MAX_MAGNITUDE, bound_number, nonneg
 from .checks import show as _show
-from .geometry import uncertain_box
+from .geometry import box_half_widths, uncertain_box
 from .uncertainty import Bounded, Uncertainty
 
 __all__ = [
@@ -288,7 +288,12 @@ class Obstacle:
         with the uncertainty bounds at those times."""
         xc, yc, th = self.nominal(t)
         h, k, tb = self._held or self.bounds(np.asarray(t, dtype=float))
-        a_rb, b_rb = uncertain_box(self.a, self.b, th, h, k, tb)
+        tf, h, k, tb = (np.asarray(v, dtype=float) for v in (th, h, k, tb))
+        if (np.isfinite(tf).all() and all(np.all((v >= 0) & (v < np.inf)) for v in (h, k, tb))):
+            # a and b were checked when the obstacle was made: the same arithmetic, unchecked
+            a_rb, b_rb = box_half_widths(np.float64(self.a), np.float64(self.b), tf, h, k, tb)
+        else:  # the checked form, for its message
+            a_rb, b_rb = uncertain_box(self.a, self.b, th, h, k, tb)
         return xc, yc, th, np.asarray(a_rb), np.asarray(b_rb)
 
 
