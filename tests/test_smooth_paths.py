@@ -579,6 +579,29 @@ def test_direct_route_is_the_timed_segment_and_plans_the_crossing_straight():
     assert np.hypot(*d) - 1e-9 <= res.path_length < np.hypot(*d) + 1e-4  # OMPL: 1.4142
 
 
+@pytest.mark.parametrize("kind", ["plain", "fixed", "start velocity", "free terminal"])
+def test_one_paths_polygon_and_local_basis_are_the_stacked_forms_bit_for_bit(kind):
+    # The refinement's per-call shortcuts (control_polygon_one, local_basis with
+    # local_positions, dense_basis) give exactly what the general forms give.
+    from ellipse_planner.fixed_order import matmul
+
+    path = bspline_path(SC, order=4, control_points=7, free_arrival=kind != "fixed")
+    if kind == "start velocity":
+        path = path.starting(0.0, SC.start, (0.3, -0.2))
+    elif kind == "free terminal":
+        path = path.starting(0.0, SC.start, None, terminal="free", t_goal=path.t_goal)
+    rng = np.random.default_rng(7)
+    lo, hi = np.asarray(path.bounds(SC.domain), dtype=float).T
+    for x in rng.uniform(lo, hi, size=(20, lo.size)):
+        pts = path.control_polygon(x[None])[0]
+        assert np.array_equal(path.control_polygon_one(x), pts)
+        s = np.r_[0.0, rng.uniform(0, 1, 300), 1.0]
+        first, vals = path.local_basis(s)
+        dense = path.basis_at(s)
+        assert np.array_equal(path.dense_basis(first, vals), dense)
+        assert np.array_equal(path.local_positions(first, vals, pts), matmul(dense, pts))
+
+
 def test_detour_is_the_shortest_timed_bend_around_a_post_on_the_line():
     # A standing post on the start-goal segment blocks the direct route at every timing; a
     # bend at the midpoint passes it.  The detour is a valid timed polyline (ends, forward

@@ -108,10 +108,9 @@ def cholesky_solve(a, b):
         for i in range(n - 1, -1, -1):  # L^T x = y
             y[i] = (y[i] - np.add.reduce(y[i + 1:] * low[i + 1:, i])) / low[i, i]
         return y
-    vec = False
     y = y.reshape(n, -1)
     for i in range(n):  # L y = b
         y[i] = (y[i] - matvec(np.ascontiguousarray(y[:i].T), low[i, :i])) / low[i, i]
     for i in range(n - 1, -1, -1):  # L^T x = y
         y[i] = (y[i] - matvec(np.ascontiguousarray(y[i + 1:].T), low[i + 1:, i])) / low[i, i]
-    return y[:, 0] if vec else y
+    return y

@@ -772,9 +772,7 @@ class BSplinePath(PathFamily):
             dvals = (self.order - 1) * coef[:, -1]
             for m in range(self.order - 2, 0, -1):
                 dvals = dvals * u[:, None] + m * coef[:, m]
-        out = np.zeros((s.size, self.n_control))
-        out[np.arange(s.size)[:, None], j[:, None] + np.arange(self.order)] = dvals
-        return out
+        return self.dense_basis(j, dvals)
 
     def derivative_factors(self):
         """``c_i = (order - 1) / (u_{i+order} - u_{i+1})``: velocity control points are

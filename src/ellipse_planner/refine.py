@@ -362,30 +362,11 @@ def line_seed(objective, *, v_max, h=None, dt=None, clearance=None,
     r = int(np.floor(v_max * dt * (n - 1) / length + 1e-9)) if length > 0 else 0
     if r < 1 and length > 0:
         return None  # the step cannot move the robot one point: a finer time step is needed
-    at = np.zeros((lay.size, n), dtype=bool)  # where the robot can be after each step
-    at[0, 0] = free[0, 0]
-    arrival = None
-    for k in range(1, lay.size):
-        prev = np.concatenate([np.zeros(r, dtype=bool), at[k - 1], np.zeros(r, dtype=bool)])
-        window = np.zeros(n, dtype=bool)
-        for m in range(2 * r + 1):
-            window |= prev[m:m + n]
-        at[k] = window & free[k]
-        if not at[k].any():
-            return None
-        arrives = getattr(path, "free_arrival", True) or k == last
-        if arrives and at[k, -1] and goal_free_after[k]:
-            arrival = k
-            break
-    if arrival is None:
+    at, arrival = _dilate_along(free[:, None, :], r, goal_free_after, path, last)
+    if arrival[0] < 0:
         return None
-    idx = [n - 1]
-    for k in range(arrival, 0, -1):  # back through the steps, as far back as allowed
-        i = idx[-1]
-        lo = max(0, i - r)
-        cand = np.flatnonzero(at[k - 1, lo:min(n, i + r + 1)]) + lo
-        idx.append(int(cand[0]))
-    idx = np.array(idx[::-1])
+    arrival = int(arrival[0])
+    idx = np.array(_trace_back(at[:, 0], r, arrival))
     out = np.column_stack([ts[:arrival + 1], pts[idx]])
     out[0, 1:], out[-1, 1:] = start, goal
     return out
@@ -512,35 +493,13 @@ def detour_seed(objective, *, v_max, h=None, dt=None, clearance=None, places=DET
     r = int(np.floor(v_max * dt * (n - 1) / length.max() + 1e-9))
     if r < 1:
         return None  # the step cannot move the robot one point: a finer time step is needed
-    at = np.zeros((last + 1, C, n), dtype=bool)
-    at[0, :, 0] = free[0, :, 0]
-    arrival = np.full(C, -1)
-    for k in range(1, last + 1):
-        prev = np.zeros((C, n + 2 * r), dtype=bool)
-        prev[:, r:r + n] = at[k - 1]
-        window = prev[:, :n].copy()
-        for m in range(1, 2 * r + 1):
-            window |= prev[:, m:m + n]
-        at[k] = window & free[k]
-        arrives = getattr(path, "free_arrival", True) or k == last
-        if arrives and goal_free_after[k]:
-            arrival[(arrival < 0) & at[k, :, -1]] = k
-        at[k, arrival >= 0] = False  # arrived: stop spreading
-        alive = np.flatnonzero(at[k].any(axis=1) | (arrival >= 0))
-        if not alive.size or arrival[alive[0]] >= 0:
-            break  # the shortest that can still arrive has arrived, or nothing moves
+    at, arrival = _dilate_along(free, r, goal_free_after, path, last)
     done = np.flatnonzero(arrival >= 0)
     if not done.size:
         return None
     c = int(done[0])  # the shortest candidate that arrives
     k_end = int(arrival[c])
-    idx = [n - 1]
-    for k in range(k_end, 0, -1):  # back through the steps, as far back as allowed
-        i = idx[-1]
-        lo = max(0, i - r)
-        back = np.flatnonzero(at[k - 1, c, lo:min(n, i + r + 1)]) + lo
-        idx.append(int(back[0]))
-    idx = _straighten(np.array(idx[::-1], dtype=float), free[:, c])
+    idx = _straighten(np.array(_trace_back(at[:, c], r, k_end), dtype=float), free[:, c])
     # positions at fractional indices: on the route between its points
     i_lo = np.minimum(np.floor(idx).astype(int), n - 2)
     frac = (idx - i_lo)[:, None]
@@ -548,6 +507,51 @@ def detour_seed(objective, *, v_max, h=None, dt=None, clearance=None, places=DET
     out = np.column_stack([ts[:k_end + 1], xy])
     out[0, 1:], out[-1, 1:] = start, goal
     return out
+
+
+def _dilate_along(free, r, goal_free_after, path, last):
+    """Where the robot can be along each of ``C`` routes after each step: ``at`` ``(K, C, n)``
+    from ``free`` ``(K, C, n)`` (the routes' points free at each step), moving at most ``r``
+    points a step either way through free points from the first; and each route's arrival
+    step (``-1``: none), the first step at which it is at its last point with the goal clear
+    from then on (``goal_free_after``), at ``last`` only for a fixed-arrival ``path``.
+
+    The routes are in order of preference: the steps stop once the first route that can
+    still arrive has arrived, or when no route can move.  Boolean operations only
+    (:func:`line_seed` with one route, :func:`detour_seed` with several)."""
+    K, C, n = free.shape
+    at = np.zeros((K, C, n), dtype=bool)
+    at[0, :, 0] = free[0, :, 0]
+    arrival = np.full(C, -1)
+    free_arrival = getattr(path, "free_arrival", True)
+    for k in range(1, min(K, last + 1)):
+        prev = np.zeros((C, n + 2 * r), dtype=bool)
+        prev[:, r:r + n] = at[k - 1]
+        window = prev[:, :n].copy()
+        for m in range(1, 2 * r + 1):
+            window |= prev[:, m:m + n]
+        at[k] = window & free[k]
+        if (free_arrival or k == last) and goal_free_after[k]:
+            arrival[(arrival < 0) & at[k, :, -1]] = k
+        at[k, arrival >= 0] = False  # arrived: stop spreading
+        alive = np.flatnonzero(at[k].any(axis=1) | (arrival >= 0))
+        if not alive.size or arrival[alive[0]] >= 0:
+            break  # the first that can still arrive has arrived, or nothing moves
+    return at, arrival
+
+
+def _trace_back(at, r, k_end):
+    """Point indices of one route from step 0 to its arrival ``k_end`` at its last point:
+    back through :func:`_dilate_along`'s ``at`` ``(K, n)``, each step to the earliest point
+    (furthest back) reachable, so the robot moves as far as allowed and waits only where it
+    must."""
+    n = at.shape[1]
+    idx = [n - 1]
+    for k in range(k_end, 0, -1):
+        i = idx[-1]
+        lo = max(0, i - r)
+        idx.append(int(np.flatnonzero(at[k - 1, lo:min(n, i + r + 1)])[0]) + lo)
+    return idx[::-1]
 
 
 def _straighten(idx, free):
