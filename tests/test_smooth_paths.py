@@ -752,3 +752,72 @@ def test_seed_routes_choose_the_routes_tried_and_are_checked():
         plan(SC, rng=1, path=fam, v_max=1.5, seed_routes=("shortest", "finest"))
     with pytest.raises(TypeError, match="sequence of route labels"):
         plan(SC, rng=1, path=fam, v_max=1.5, seed_routes="shortest")
+
+
+def test_lattice_free_cache_gives_the_same_routes_and_keeps_to_the_memory_bound():
+    # The routes on one lattice (speed, time cost, an avoided route) share its free nodes
+    # through free_cache: each comes out as without the cache, and the cache holds only
+    # what fits in max_bytes with the rest of the lattice.
+    from ellipse_planner.gallery import gallery_scenario
+    from ellipse_planner.refine import _lattice_bytes, lattice_spacing
+
+    sc = gallery_scenario("crowd", n_obstacles=50)
+    obj = Objective(sc, bspline_path(sc), margin=0.003, cost="length", v_max=1.5)
+    h, dt, _ = lattice_spacing(sc, 1.5)
+    cache = {}
+    first = space_time_seed(obj, v_max=1.5, h=h, dt=dt, free_cache=cache)
+    stored = [k for k in cache if k != "objective"]
+    assert len(stored) == 1 and cache[stored[0]]  # the blocks were kept
+    runs = [dict(v_max=1.5), dict(v_max=1.35, time_cost=1e-2),
+            dict(v_max=1.35, time_cost=1e-2, avoid=first)]
+    for kw in runs:
+        plain = space_time_seed(obj, h=h, dt=dt, **kw)
+        again = space_time_seed(obj, h=h, dt=dt, free_cache=cache, **kw)
+        assert plain is not None and np.array_equal(plain, again)
+    assert not np.array_equal(space_time_seed(obj, h=h, dt=dt, **runs[2]), first)
+    # another objective empties the cache; no room: nothing is kept, the same route comes out
+    other = Objective(sc, bspline_path(sc), margin=0.003, cost="length", v_max=1.5)
+    tight = _lattice_bytes(sc, h, dt, 1.5)
+    small = {}
+    assert np.array_equal(space_time_seed(other, v_max=1.5, h=h, dt=dt, free_cache=small,
+                                          max_bytes=tight), first)
+    assert all(not blocks for k, blocks in small.items() if k != "objective")
+    space_time_seed(other, v_max=1.5, h=h, dt=dt, free_cache=cache)
+    assert cache["objective"] is other
+
+
+def test_refine_asks_keep_going_early_and_stops_there():
+    # keep_going is asked after EARLY_CHECK steps of the first weight (done False) and at its
+    # end (done True); a False stops the refinement where it was asked.
+    from ellipse_planner.refine import EARLY_CHECK
+
+    path = bspline_path(SC, order=4, control_points=7)
+    obj = Objective(SC, path, margin=0.003)
+    x0 = fit_to_samples(path, space_time_seed(obj, v_max=1.5), SC.domain)
+    asked = []
+    full = refine(obj, x0, v_max=1.5, keep_going=lambda z, done: asked.append(done) or True)
+    assert asked[-1] is True and set(asked) <= {False, True}
+    assert np.array_equal(full, refine(obj, x0, v_max=1.5))  # asking changes nothing
+    stop_at = []
+    early = refine(obj, x0, v_max=1.5, warm_max_iter=EARLY_CHECK + 50,
+                   keep_going=lambda z, done: stop_at.append(z.copy()) or done)
+    assert asked[0] is False  # the paper's lattice route takes more steps than that
+    assert len(stop_at) == 1 and np.array_equal(early, stop_at[0])  # stopped where asked
+    assert not np.array_equal(early, full)
+
+
+def test_the_seed_stage_gives_up_a_route_deep_inside_early(monkeypatch):
+    # A route whose first weight still holds samples deep inside the sets EARLY_CHECK steps
+    # in is given up there, and says so; the next route is tried.
+    import ellipse_planner.planner as P
+
+    monkeypatch.setattr(P, "ABANDON_EARLY", -1.0)  # every route is "deep" early on
+    res = plan(SC, rng=1, path=bspline_path(SC), v_max=1.5, strategy="lattice")
+    how = {e["route"]: e for e in res.seed_routes}
+    assert how["shortest"]["certified"] is False
+    assert how["shortest"]["message"] == ("given up: inside the sets for 0 s of samples "
+                                          f"{P.EARLY_CHECK} steps into the first weight")
+    # the next route was tried (its first weight, shorter than EARLY_CHECK steps, was not
+    # asked early) and is the answer
+    assert how["brisk"]["certified"] is True and how["brisk"].get("chosen")
+    assert res.certified

@@ -65,6 +65,7 @@ from .minimizers import get_minimizer, result_population
 from .objective import Objective
 from .paths import resolve_path
 from .refine import (
+    EARLY_CHECK,
     detour_seed,
     fit_to_samples,
     lattice_spacing,
@@ -125,6 +126,12 @@ MARGIN_BUMPS = 2  # a refined route that does not certify is refined again at 2x
 #: gap, 10 seeds each, every route tried: of 18 routes inside for 0.08 s or more none
 #: certified; of 28 inside for 0.01-0.07 s, 11 did).  The next route is tried at once.
 ABANDON_INSIDE = 0.075
+#: [s] The same test :data:`~ellipse_planner.refine.EARLY_CHECK` steps into the first weight's
+#: run, at twice the time: in the gallery's runs (crowds of 50 and 200 and the narrow gap, 10
+#: seeds each, 45 routes) every route that certified had at most 0.08 s of samples inside by
+#: then, and the 7 routes with 0.16 s or more had none certify (one of them, in the narrow gap,
+#: went on for 400 iterations first).  The next route is tried at once.
+ABANDON_EARLY = 2.0 * ABANDON_INSIDE
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
 
 
@@ -171,12 +178,13 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     routes, found = [], []
     blocked = objective_at(0.0)  # the sets themselves, at the objective's samples
 
-    def deep(z, inside):
+    def deep(z, done, inside):
         """Whether the refinement goes on from ``z``: its samples inside the sets are under
-        :data:`ABANDON_INSIDE` seconds in all (else their time is put in ``inside``)."""
+        :data:`ABANDON_INSIDE` seconds in all at the end of a weight's run (``done``), under
+        :data:`ABANDON_EARLY` early in it (else their time is put in ``inside``)."""
         held = float(blocked.collisions(z[None])[0]) * blocked.dt
-        if held >= ABANDON_INSIDE:
-            inside.append(held)
+        if held >= (ABANDON_INSIDE if done else ABANDON_EARLY):
+            inside.append((held, done))
             return False
         return True
 
@@ -196,13 +204,16 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
             first = fit_to_samples(path, rows, scenario.domain) if start is None else start
             inside = []
             x = refine(obj, first, v_max=v_max, max_iter=iterations[0],
-                       warm_max_iter=iterations[1], keep_going=lambda z: deep(z, inside))
+                       warm_max_iter=iterations[1],
+                       keep_going=lambda z, done: deep(z, done, inside))
             m = margin
             if inside:
                 cost_x = _path_cost(obj, x)
+                held, done = inside[0]
                 entry.update(certified=False, cost=cost_x, margin=m, converged=False,
-                             message=f"given up: inside the sets for {inside[0]:.3g} s of "
-                                     f"samples after the first weight")
+                             message=f"given up: inside the sets for {held:.3g} s of samples "
+                                     + ("after the first weight" if done else
+                                        f"{EARLY_CHECK} steps into the first weight"))
                 if unproved is not None:
                     unproved.append((cost_x, x))
                 return
@@ -250,6 +261,7 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
             if rows is not None:
                 attempt(entry, rows)
     empty = []  # (scale, speed, extra) of the lattices that held no route
+    free_cache = {}  # the lattices' free nodes, shared by the routes on the same lattice
     for label, time_cost, extra, other, scale, speed in SEED_ROUTES:
         if len(found) >= N_SEED_CERTIFIED:
             break
@@ -270,7 +282,8 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
         try:
             rows = space_time_seed(obj, v_max=v_lat, h=h * scale, dt=dt * scale,
                                    clearance=margin + extra * h * scale, time_cost=time_cost,
-                                   avoid=routes[0] if other else None)
+                                   avoid=routes[0] if other else None,
+                                   free_cache=free_cache)
         except MemoryError:
             continue  # a finer lattice than the memory bound allows: not this route
         entry = {"route": label, "found": rows is not None}

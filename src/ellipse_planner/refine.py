@@ -49,6 +49,9 @@ __all__ = ["detour_seed", "fit_to_samples", "lattice_spacing", "line_seed", "ref
            "space_time_seed"]
 
 LAM_DOWN = 3.0
+#: [accepted steps] :func:`refine` asks its ``keep_going`` after this many steps of a weight's
+#: run before the last (the planner gives up a route still deep inside the sets there)
+EARLY_CHECK = 20
 # A weight's run also stops after two accepted steps in a row that each lowered the function
 # by at most this much (relative): the sampled penalty makes narrow curved valleys where the
 # gradient stays at 1e-2..1e-1 while each step gains 1e-10 (steps of 1e-8 against a
@@ -145,7 +148,8 @@ def _axis(lo, hi, anchor, h):
 
 
 def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=None,
-                    time_cost=LATTICE_TIME_COST, max_bytes=LATTICE_MAX_BYTES):
+                    time_cost=LATTICE_TIME_COST, max_bytes=LATTICE_MAX_BYTES,
+                    free_cache=None):
     """Shortest lattice path ``(t, x, y)`` rows from the start to the goal (module docstring).
 
     Parameters
@@ -170,6 +174,12 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
         Cost [length/s] of time: among routes of nearly the same length the earliest wins.
     max_bytes : int
         Peak memory [bytes] allowed; checked before anything is allocated.
+    free_cache : dict, optional
+        Shared by calls on the same objective (the planner's seed stage): which nodes lie
+        outside every grown set is kept there, one bit a node and layer, and reused by a
+        call at the same spacing, step and clearance (the routes that differ only in speed,
+        time cost or an avoided route); kept only while it fits in ``max_bytes`` with the
+        rest of the lattice.  The same route comes out either way.
 
     Returns
     -------
@@ -202,7 +212,37 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
         ends = np.minimum(np.hypot(X - sc.start[0], Y - sc.start[1]),
                           np.hypot(X - sc.goal[0], Y - sc.goal[1])) < 4.0 * h
 
+    # the cache's entry for this lattice: packed flags per layer block, and their bytes
+    key = (float(h), float(dt), float(grow), nx, ny, float(xs[0]), float(ys[0]))
+    cached = None
+    if free_cache is not None:
+        if free_cache.get("objective") is not objective:
+            free_cache.clear()
+            free_cache["objective"] = objective
+        cached = free_cache.setdefault(key, {})
+        spare = max_bytes - need - sum(len(b) for k, blocks in free_cache.items()
+                                       if k != "objective" for b in blocks.values())
+
     def free_block(l0, l1):
+        """:func:`obstacle_free` of the block, from the cache when it is there; then the nodes
+        near the avoided route blocked."""
+        nonlocal spare
+        if cached is not None and (l0, l1) in cached:
+            ok = np.unpackbits(cached[(l0, l1)], count=(l1 - l0) * nx * ny).reshape(
+                l1 - l0, nx, ny).view(bool)
+        else:
+            ok = obstacle_free(l0, l1)
+            if cached is not None and spare >= ok.size // 8 + 1:
+                cached[(l0, l1)] = packed = np.packbits(ok)
+                spare -= packed.size
+        if avoid is not None:
+            lay = np.arange(l0, l1)
+            px = np.interp(ts[lay], avoid[:, 0], avoid[:, 1])[:, None, None]
+            py = np.interp(ts[lay], avoid[:, 0], avoid[:, 2])[:, None, None]
+            ok &= ~((np.hypot(X - px, Y - py) < 2.0 * h) & ~ends)
+        return ok
+
+    def obstacle_free(l0, l1):
         """Nodes outside every grown set at ``ts[l0:l1]``, ``(l1 - l0, nx, ny)``: each
         obstacle is tested only on the nodes of the square around its circle (a few hundred,
         not the whole lattice), every (obstacle, layer) pair of the block at once."""
@@ -232,10 +272,6 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
                 ok[np.broadcast_to(b[:, None, None], inside.shape)[inside],
                    np.broadcast_to(ii, inside.shape)[inside],
                    np.broadcast_to(jj, inside.shape)[inside]] = False
-        if avoid is not None:
-            px = np.interp(ts[lay], avoid[:, 0], avoid[:, 1])[:, None, None]
-            py = np.interp(ts[lay], avoid[:, 0], avoid[:, 2])[:, None, None]
-            ok &= ~((np.hypot(X - px, Y - py) < 2.0 * h) & ~ends)
         return ok
 
     gi, gj = int(np.argmin(np.abs(xs - sc.goal[0]))), int(np.argmin(np.abs(ys - sc.goal[1])))
@@ -660,11 +696,13 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         Newton iterations of each earlier weight's run (default ``max_iter``); reaching it
         does not warn (the last weight's run starts from wherever it stopped).
     keep_going : callable, optional
-        Called with the parameters after each weight's run but the last that stopped by its
-        tolerances (not by ``warm_max_iter``); when it returns False the refinement stops
-        there and returns them (the planner's seed stage gives up a route that is still deep
-        inside the sets at a minimum of the first weight: :data:`~ellipse_planner.planner.
-        ABANDON_INSIDE`).
+        ``keep_going(x, done)``: called in each weight's run but the last, with its
+        parameters after :data:`EARLY_CHECK` accepted steps (``done`` False) and at its end
+        when it stopped by its tolerances, not by ``warm_max_iter`` (``done`` True); when it
+        returns False the refinement stops there and returns them (the planner's seed stage
+        gives up a route that is still deep inside the sets: :data:`~ellipse_planner.planner.
+        ABANDON_EARLY` early in the first weight's run, :data:`~ellipse_planner.planner.
+        ABANDON_INSIDE` at its minimum).
 
     Returns
     -------
@@ -817,10 +855,13 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         last = i == len(weights) - 1
         tol = gtol if last else max(gtol, WARM_GTOL)
         info = {}
+        early = None if last or keep_going is None else (
+            EARLY_CHECK, lambda z: keep_going(z, False))
         x = _newton(lambda z, h, w=w: evaluate(z, w, h), x, lo, hi, gtol=tol,
                     max_iter=max_iter if last else min(max_iter, warm_max_iter),
-                    ftol=FTOL if last else WARM_FTOL, warn=last, info=info)
-        if not last and keep_going is not None and not info["capped"] and not keep_going(x):
+                    ftol=FTOL if last else WARM_FTOL, warn=last, info=info, early=early)
+        if info["stopped"] or (not last and keep_going is not None and not info["capped"]
+                               and not keep_going(x, True)):
             break
     return x
 
@@ -871,7 +912,7 @@ class _NearPairs:
         return ci[keep], cj[keep]
 
 
-def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None):
+def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None, early=None):
     """Minimise ``fun(x, hessian)`` on the box ``[lo, hi]`` from ``x`` (:func:`refine`).
 
     Each iteration solves ``(H_FF + lam D) d = -g_F`` on the free variables ``F`` (those not on
@@ -880,15 +921,20 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None):
     after a success and grows tenfold after a failure.  Stops when every free gradient
     component is at most ``gtol``, or when ``lam`` has grown so far that the step is below
     rounding (the function is then flat to rounding near ``x``).  Fixed-order arithmetic
-    throughout (:func:`~ellipse_planner.fixed_order.cholesky_solve`).  ``info`` (a dict, if
-    given) gets ``"capped"``: whether the run stopped at ``max_iter``.
+    throughout (:func:`~ellipse_planner.fixed_order.cholesky_solve`).  ``early``
+    ``(k, go_on)``, if given: after ``k`` accepted steps the run stops when ``go_on(x)`` is
+    False.  ``info`` (a dict, if given) gets ``"capped"``: whether the run stopped at
+    ``max_iter``, and ``"stopped"``: whether ``go_on`` stopped it.
     """
     info = {} if info is None else info
-    info["capped"] = False
+    info["capped"] = info["stopped"] = False
     f, g, H = fun(x, True)
     lam = 1e-3
     small = 0  # consecutive accepted steps that lowered f by at most ftol (relative)
-    for _ in range(max_iter):
+    for it in range(max_iter):
+        if early is not None and it == early[0] and not early[1](x):
+            info["stopped"] = True
+            return x
         free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
         if not np.max(np.abs(np.where(free, g, 0.0))) > gtol:
             return x
