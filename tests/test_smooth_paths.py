@@ -795,12 +795,12 @@ def test_refine_asks_keep_going_early_and_stops_there():
     obj = Objective(SC, path, margin=0.003)
     x0 = fit_to_samples(path, space_time_seed(obj, v_max=1.5), SC.domain)
     asked = []
-    full = refine(obj, x0, v_max=1.5, keep_going=lambda z, done: asked.append(done) or True)
+    full = refine(obj, x0, v_max=1.5, keep_going=lambda z, last, done: asked.append(done) or True)
     assert asked[-1] is True and set(asked) <= {False, True}
     assert np.array_equal(full, refine(obj, x0, v_max=1.5))  # asking changes nothing
     stop_at = []
     early = refine(obj, x0, v_max=1.5, warm_max_iter=EARLY_CHECK + 50,
-                   keep_going=lambda z, done: stop_at.append(z.copy()) or done)
+                   keep_going=lambda z, last, done: stop_at.append(z.copy()) or done or last)
     assert asked[0] is False  # the paper's lattice route takes more steps than that
     assert len(stop_at) == 1 and np.array_equal(early, stop_at[0])  # stopped where asked
     assert not np.array_equal(early, full)
@@ -821,3 +821,22 @@ def test_the_seed_stage_gives_up_a_route_deep_inside_early(monkeypatch):
     # asked early) and is the answer
     assert how["brisk"]["certified"] is True and how["brisk"].get("chosen")
     assert res.certified
+
+
+def test_the_seed_stage_gives_up_a_route_still_inside_in_its_last_weight(monkeypatch):
+    # LAST_CHECK steps into the last weight's run, a route with samples inside the sets is
+    # given up (ABANDON_LAST); the message says where.  Forced here for every route whose
+    # last weight runs that long (the crowd of 50's detour runs 200 steps).
+    import ellipse_planner.planner as P
+    from ellipse_planner.gallery import gallery_scenario
+
+    sc = gallery_scenario("crowd", n_obstacles=50)
+    fam = bspline_path(sc, order=4, control_points=7, free_arrival=True)
+    real = plan(sc, rng=1, path=fam, v_max=1.5, strategy="lattice")
+    assert real.certified
+    monkeypatch.setattr(P, "ABANDON_LAST", -1.0)
+    res = plan(sc, rng=1, path=fam, v_max=1.5, strategy="lattice")
+    given = [e for e in res.seed_routes
+             if e.get("message", "").endswith(f"{P.LAST_CHECK} steps in the last weight")]
+    assert given and given[0]["route"] == "detour" and not given[0]["certified"]
+    assert not np.array_equal(res.x, real.x)

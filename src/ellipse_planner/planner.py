@@ -66,6 +66,7 @@ from .objective import Objective
 from .paths import resolve_path
 from .refine import (
     EARLY_CHECK,
+    LAST_CHECK,
     detour_seed,
     fit_to_samples,
     lattice_spacing,
@@ -132,6 +133,10 @@ ABANDON_INSIDE = 0.075
 #: then, and the 7 routes with 0.16 s or more had none certify (one of them, in the narrow gap,
 #: went on for 400 iterations first).  The next route is tried at once.
 ABANDON_EARLY = 2.0 * ABANDON_INSIDE
+#: [s] And :data:`~ellipse_planner.refine.LAST_CHECK` steps into the last weight's run, any
+#: sample inside the sets themselves: in the same runs, every route that certified had none
+#: by then, and each of the 5 that had some (0.01-0.2 s) failed, after up to 200 iterations.
+ABANDON_LAST = 0.0
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
 
 
@@ -178,13 +183,16 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     routes, found = [], []
     blocked = objective_at(0.0)  # the sets themselves, at the objective's samples
 
-    def deep(z, done, inside):
+    def deep(z, last, done, inside):
         """Whether the refinement goes on from ``z``: its samples inside the sets are under
-        :data:`ABANDON_INSIDE` seconds in all at the end of a weight's run (``done``), under
-        :data:`ABANDON_EARLY` early in it (else their time is put in ``inside``)."""
+        :data:`ABANDON_INSIDE` seconds in all at the end of the first weight's run
+        (``done``), under :data:`ABANDON_EARLY` early in it, at most :data:`ABANDON_LAST`
+        in the last weight's (``last``); else their time and where is put in ``inside``."""
         held = float(blocked.collisions(z[None])[0]) * blocked.dt
-        if held >= (ABANDON_INSIDE if done else ABANDON_EARLY):
-            inside.append((held, done))
+        if held > ABANDON_LAST if last else held >= (ABANDON_INSIDE if done
+                                                      else ABANDON_EARLY):
+            inside.append((held, "in the last weight" if last else "after the first weight"
+                           if done else "into the first weight"))
             return False
         return True
 
@@ -205,15 +213,16 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
             inside = []
             x = refine(obj, first, v_max=v_max, max_iter=iterations[0],
                        warm_max_iter=iterations[1],
-                       keep_going=lambda z, done: deep(z, done, inside))
+                       keep_going=lambda z, last, done: deep(z, last, done, inside))
             m = margin
             if inside:
                 cost_x = _path_cost(obj, x)
-                held, done = inside[0]
+                held, where = inside[0]
+                steps = {"into the first weight": f"{EARLY_CHECK} steps ",
+                         "in the last weight": f"{LAST_CHECK} steps "}.get(where, "")
                 entry.update(certified=False, cost=cost_x, margin=m, converged=False,
                              message=f"given up: inside the sets for {held:.3g} s of samples "
-                                     + ("after the first weight" if done else
-                                        f"{EARLY_CHECK} steps into the first weight"))
+                                     f"{steps}{where}")
                 if unproved is not None:
                     unproved.append((cost_x, x))
                 return

@@ -50,8 +50,10 @@ __all__ = ["detour_seed", "fit_to_samples", "lattice_spacing", "line_seed", "ref
 
 LAM_DOWN = 3.0
 #: [accepted steps] :func:`refine` asks its ``keep_going`` after this many steps of a weight's
-#: run before the last (the planner gives up a route still deep inside the sets there)
+#: run before the last, and after :data:`LAST_CHECK` steps of the last weight's (the planner
+#: gives up a route still inside the sets there)
 EARLY_CHECK = 20
+LAST_CHECK = 50
 # A weight's run also stops after two accepted steps in a row that each lowered the function
 # by at most this much (relative): the sampled penalty makes narrow curved valleys where the
 # gradient stays at 1e-2..1e-1 while each step gains 1e-10 (steps of 1e-8 against a
@@ -696,13 +698,15 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         Newton iterations of each earlier weight's run (default ``max_iter``); reaching it
         does not warn (the last weight's run starts from wherever it stopped).
     keep_going : callable, optional
-        ``keep_going(x, done)``: called in each weight's run but the last, with its
-        parameters after :data:`EARLY_CHECK` accepted steps (``done`` False) and at its end
-        when it stopped by its tolerances, not by ``warm_max_iter`` (``done`` True); when it
-        returns False the refinement stops there and returns them (the planner's seed stage
-        gives up a route that is still deep inside the sets: :data:`~ellipse_planner.planner.
-        ABANDON_EARLY` early in the first weight's run, :data:`~ellipse_planner.planner.
-        ABANDON_INSIDE` at its minimum).
+        ``keep_going(x, last, done)``: called with the parameters after :data:`EARLY_CHECK`
+        accepted steps of each weight's run but the last (``last`` False, ``done`` False)
+        and at its end, when it stopped by its tolerances, not by ``warm_max_iter`` (``done``
+        True), and after :data:`LAST_CHECK` steps of the last weight's run (``last`` True,
+        ``done`` False); when it returns False the refinement stops there and returns them
+        (the planner's seed stage gives up a route that is still inside the sets:
+        :data:`~ellipse_planner.planner.ABANDON_EARLY` early in the first weight's run,
+        :data:`~ellipse_planner.planner.ABANDON_INSIDE` at its minimum,
+        :data:`~ellipse_planner.planner.ABANDON_LAST` in the last weight's run).
 
     Returns
     -------
@@ -855,13 +859,13 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         last = i == len(weights) - 1
         tol = gtol if last else max(gtol, WARM_GTOL)
         info = {}
-        early = None if last or keep_going is None else (
-            EARLY_CHECK, lambda z: keep_going(z, False))
+        early = None if keep_going is None else (
+            LAST_CHECK if last else EARLY_CHECK, lambda z, last=last: keep_going(z, last, False))
         x = _newton(lambda z, h, w=w: evaluate(z, w, h), x, lo, hi, gtol=tol,
                     max_iter=max_iter if last else min(max_iter, warm_max_iter),
                     ftol=FTOL if last else WARM_FTOL, warn=last, info=info, early=early)
         if info["stopped"] or (not last and keep_going is not None and not info["capped"]
-                               and not keep_going(x, True)):
+                               and not keep_going(x, False, True)):
             break
     return x
 
