@@ -840,3 +840,32 @@ def test_the_seed_stage_gives_up_a_route_still_inside_in_its_last_weight(monkeyp
              if e.get("message", "").endswith(f"{P.LAST_CHECK} steps in the last weight")]
     assert given and given[0]["route"] == "detour" and not given[0]["certified"]
     assert not np.array_equal(res.x, real.x)
+
+
+def test_the_fallback_refines_within_the_budget(monkeypatch):
+    # The fallback's refinements get a deadline that leaves the certificates' time inside
+    # the budget; refine stops at it (a deadline already past: the start, untouched).
+    import time
+
+    from ellipse_planner import planner
+
+    monkeypatch.setattr(planner, "SEED_ROUTES", ())
+    monkeypatch.setattr(planner, "DIRECT_ROUTE", None)
+    monkeypatch.setattr(planner, "DETOUR_ROUTE", None)
+    fam = bspline_path(SC)
+    seen = []
+    real = planner.refine
+    monkeypatch.setattr(planner, "refine",
+                        lambda *a, **k: seen.append(k.get("deadline")) or real(*a, **k))
+    began = time.perf_counter()
+    res = plan(SC, rng=0, path=fam, v_max=1.5, time_budget=2.0, max_attempts=1)
+    ended = time.perf_counter()
+    assert res.fallback and seen and None not in seen
+    # counted from the call, less the time of certifying N_REFINE members (no seed route
+    # certified anything here: FALLBACK_CHECK each)
+    spare = 2.0 - planner.N_REFINE * planner.FALLBACK_CHECK
+    assert all(began + spare <= d <= ended + spare for d in seen)
+    obj = Objective(SC, fam, margin=0.003, cost="length", v_max=1.5)
+    x0 = fit_to_samples(fam, space_time_seed(obj, v_max=1.5), SC.domain)
+    assert np.array_equal(real(obj, x0, v_max=1.5, deadline=0.0), x0)
+    assert not np.array_equal(real(obj, x0, v_max=1.5), x0)

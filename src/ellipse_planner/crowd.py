@@ -105,7 +105,7 @@ WARM_SPEED = 0.9  # the warm start keeps to this share of v_max (the refinement 
 #: whose eight-fold work a 0.4 s step cannot afford; the same on every machine, unlike a
 #: time budget.  Nor "detour", the near-direct bends (issue 19): it came after the crowd
 #: benchmark, which was measured without it.
-STEP_ROUTES = ("direct", "shortest", "brisk", "wide berth", "another route")
+STEP_ROUTES = ("direct", "shortest", "brisk", "another route", "wide berth")
 #: Newton iterations of a step's refinements (the last weight's, each earlier one's): a step
 #: has 0.4 s, and a capped refinement is certified like any other (plan's refine_iterations)
 STEP_ITERATIONS = (25, 25)

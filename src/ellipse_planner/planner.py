@@ -96,11 +96,14 @@ LATTICE_JITTER = 0.2  # +-20 % on the lattice's spacing and step, drawn from the
 #: ``"fine"`` halves the spacing and the step: gaps narrower than the lattice's clearance open.
 #: "fine" comes last: its lattice has four times the nodes and twice the layers of the others,
 #: and in the gallery's crowd of 200 "another route" certified on 5 seeds of 10 where "fine"
-#: certified on 3.
+#: certified on 3.  "another route" comes before "wide berth": it shares the first lattice's
+#: free nodes (:func:`~ellipse_planner.refine.space_time_seed`'s ``free_cache``), where the
+#: wide berth's lattice tests every node again at four times the clearance, and in that crowd
+#: it held no route on any seed that reached it (0.24 s each).
 SEED_ROUTES = (("shortest", 0.0, 0.5, False, 1.0, 1.0),
                ("brisk", 1e-2, 0.5, False, 1.0, LATTICE_SPEED),
-               ("wide berth", 1e-2, 2.0, False, 1.0, LATTICE_SPEED),
                ("another route", 1e-2, 0.5, True, 1.0, LATTICE_SPEED),
+               ("wide berth", 1e-2, 2.0, False, 1.0, LATTICE_SPEED),
                ("fine", 1e-2, 0.5, False, 0.5, LATTICE_SPEED))
 #: The direct route, tried first when the cost is the length: the straight segment, timed
 #: (:func:`~ellipse_planner.refine.line_seed`); no path is shorter.  A label, the clearance
@@ -138,6 +141,7 @@ ABANDON_EARLY = 2.0 * ABANDON_INSIDE
 #: by then, and each of the 5 that had some (0.01-0.2 s) failed, after up to 200 iterations.
 ABANDON_LAST = 0.0
 FALLBACK_BUDGET = 30.0  # [s] default time budget of the minimizer fallback
+FALLBACK_CHECK = 0.05  # [s] a certificate's time, when the seed stage certified nothing
 
 
 def _path_cost(obj, x):
@@ -158,7 +162,8 @@ def _warm(path, x0, bounds):
 
 
 def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, unproved=None,
-                iterations=(SEED_MAX_ITER, SEED_WARM_ITER), only=None, durations=None):
+                iterations=(SEED_MAX_ITER, SEED_WARM_ITER), only=None, durations=None,
+                checks=None):
     """The warm start (``x0``, if given: refined and certified, and the answer when it is
     certified), then the direct route (:data:`DIRECT_ROUTE`), the near-direct detour
     (:data:`DETOUR_ROUTE`) and the lattice routes of :data:`SEED_ROUTES`, each fitted,
@@ -170,7 +175,7 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
     refinement's Newton iterations: the last weight's and each earlier one's.  No new route starts
     after ``deadline`` (a ``time.perf_counter()`` value); only the routes labelled in
     ``only`` are tried (None: all).  ``durations`` (a list, if given) gets the seconds each
-    route's fit, refinements and certificates took.
+    route's fit, refinements and certificates took, ``checks`` (a list) each certificate's.
     """
     scenario, v_max = problem.scenario, problem.v_max
     obj = objective_at(margin)
@@ -195,6 +200,14 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
                            if done else "into the first weight"))
             return False
         return True
+
+    def timed_certify(x):
+        """``problem.certify(x)``; its seconds go to ``checks`` (if given)."""
+        began = time.perf_counter()
+        cert = problem.certify(x)
+        if checks is not None:
+            checks.append(time.perf_counter() - began)
+        return cert
 
     def attempt(entry, rows, start=None):
         """Fit (or take ``start``), refine and certify one route; record how it ended in
@@ -226,7 +239,7 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
                 if unproved is not None:
                     unproved.append((cost_x, x))
                 return
-            cert = problem.certify(x)
+            cert = timed_certify(x)
             for _ in range(MARGIN_BUMPS):
                 if cert.certified or cert.reason == "speed limit" or m == 0:
                     break
@@ -235,7 +248,7 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
                 m *= 2.0  # between the samples the path cut a corner: keep further off
                 x = refine(objective_at(m), x, v_max=v_max, max_iter=iterations[0],
                            warm_max_iter=iterations[1])
-                cert = problem.certify(x)
+                cert = timed_certify(x)
         cost_x = _path_cost(obj, x)
         entry.update(certified=bool(cert.certified), cost=cost_x,
                      message=cert.message, margin=m,
@@ -313,7 +326,7 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
 
 
 def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, reserve=0.0,
-              iterations=(SEED_MAX_ITER, SEED_WARM_ITER)):
+              iterations=(SEED_MAX_ITER, SEED_WARM_ITER), check=FALLBACK_CHECK):
     """The minimizer, its best members refined; certified; within ``budget`` seconds.
 
     The GA stops ``reserve`` seconds before the budget ends (the longest the seed stage
@@ -322,7 +335,9 @@ def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, res
     always refined; the next ones (up to :data:`N_REFINE`) only while the budget lasts, and
     the population is searched for a certified member only then too.
     Each refinement has the seed stage's caps on its Newton iterations (``iterations``), so
-    it takes about what a route's took.
+    it takes about what a route's took, and stops where it is :data:`N_REFINE` times
+    ``check`` seconds (what a certificate takes) before the budget ends, so that certifying
+    the refined members ends within it.
 
     Returns ``(x or None, certificate or None, minimizer result)``.
     """
@@ -355,14 +370,15 @@ def _fallback(problem, obj, fmin, gen, options, n_certify, budget, progress, res
         if len(top) == N_REFINE:
             break
     refined = []
+    refine_by = deadline - N_REFINE * check
     for x in top:
-        if refined and time.perf_counter() > deadline:
+        if refined and time.perf_counter() > refine_by:
             if progress is not None:
                 progress(f"minimizer fallback: budget spent, {len(refined)} of {len(top)} "
                          f"best members refined")
             break
         refined.append(refine(obj, x, v_max=problem.v_max, max_iter=iterations[0],
-                              warm_max_iter=iterations[1]))
+                              warm_max_iter=iterations[1], deadline=refine_by))
     refined = np.array(refined)
     chosen, cert = problem.repair(refined, obj(refined), obj, n_certify=n_certify,
                                   sampled_safe_only=False)
@@ -562,15 +578,16 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
           shorter), then the shortest near-direct detour that some timing keeps off them
           (:data:`DETOUR_ROUTE`, :func:`~ellipse_planner.refine.detour_seed`), then the
           space-time lattice routes of :data:`SEED_ROUTES` (the shortest,
-          a brisk one, one with a wider berth, one that must differ from the first: another
-          side or another timing, one on a finer lattice;
+          a brisk one, one that must differ from the first: another side or another timing,
+          one with a wider berth, one on a finer lattice;
           :func:`~ellipse_planner.refine.space_time_seed`), each fitted, refined locally
           (:func:`~ellipse_planner.refine.refine`) and certified, refined again at a doubled
           margin when it cuts a corner between samples (not when it stays inside a set at a
-          sample, which a margin does not fix), and given up after the first weight when it
-          is still deep inside the sets (:data:`ABANDON_INSIDE`); it keeps the cheapest
-          certified one of the first :data:`N_SEED_CERTIFIED`.  Only when every route fails
-          does the minimizer run, as a fallback (``fallback`` in the result, and
+          sample, which a margin does not fix), and given up when it is still inside the
+          sets early in the first weight, after it, or well into the last
+          (:data:`ABANDON_EARLY`, :data:`ABANDON_INSIDE`, :data:`ABANDON_LAST`); it keeps
+          the cheapest certified one of the first :data:`N_SEED_CERTIFIED`.  Only when every
+          route fails does the minimizer run, as a fallback (``fallback`` in the result, and
           ``progress`` is told), within the time budget; its best few members are refined
           too;
         - ``"population+refine"``: that fallback alone (the minimizer, its best members
@@ -589,8 +606,10 @@ def plan(scenario, *, rng=None, dt=0.01, mode="certified", margin=None, path=Non
         certify its best member by then (it leaves the longest a seed route's refinement and
         certificate took, and a generation), refines its next best members only while time
         is left, and no further margin-doubling run starts; the best certified path found
-        is returned, or the failure with its reason.  A refinement is never cut short, so
-        the budget can be overrun by about one route's refinement.
+        is returned, or the failure with its reason.  The fallback's refinements stop where
+        they are when the budget is all but spent (leaving the certificates' time); a seed
+        route's refinement is never cut short (its result is the same on every machine), so
+        a budget spent in the seed stage can be overrun by about one route's refinement.
     progress : callable, optional
         ``progress(message)`` is called when the fallback starts and about once a second
         while it runs (the command line prints these to stderr).
@@ -788,10 +807,11 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
     m, runs = margin, 0
     unproved = []
     durations = []  # [s] each seed route's refinements and certificates
+    checks = []  # [s] each certificate's
     if seed_stage:
         chosen, cert = _seed_stage(problem, problem.objective, m, run.gen, run.tried,
                                    t_start + run.budget, run.x0, unproved, run.iterations,
-                                   run.routes, durations)
+                                   run.routes, durations, checks)
     reserve = max(durations, default=0.0)  # what refining a fallback's member may take
     if chosen is None and not fallback:
         # no fallback: the cheapest refined route, or the straight segment if none was found
@@ -804,8 +824,8 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
         cert = problem.certify(chosen)
     while fallback and chosen is None and runs < run.attempts:
         left = run.budget - (time.perf_counter() - t_start)
-        if runs and left <= 0:
-            break
+        if runs and left <= reserve:
+            break  # too little left to refine and certify a further run's best member
         runs += 1
         run.fallback_runs += int(seed_stage)
         if run.progress is not None:
@@ -815,7 +835,8 @@ def _refine_loop(run, margin, seed_stage, fallback=True):
         chosen, cert, res = _fallback(problem, problem.objective(m), run.fmin, run.gen,
                                       run.options, run.n_certify, max(left, 0.0), run.progress,
                                       reserve=min(reserve, 0.5 * max(left, 0.0)),
-                                      iterations=run.iterations)
+                                      iterations=run.iterations,
+                                      check=max(checks, default=FALLBACK_CHECK))
         run.nit += int(getattr(res, "nit", 0))
         run.nfev += int(getattr(res, "nfev", 0))
         if chosen is None:

@@ -36,6 +36,7 @@ decided by those same bits, so it is the same everywhere too.
 
 from __future__ import annotations
 
+import time
 import warnings
 
 import numpy as np
@@ -651,7 +652,7 @@ def fit_to_samples(path, rows, domain):
 
 
 def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e-7,
-           max_iter=500, warm_max_iter=None, keep_going=None):
+           max_iter=500, warm_max_iter=None, keep_going=None, deadline=None):
     """Shorten a :class:`~ellipse_planner.paths.BSplinePath` path locally (module docstring).
 
     For each weight ``w`` in turn, minimises the smooth function
@@ -707,6 +708,10 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
         :data:`~ellipse_planner.planner.ABANDON_EARLY` early in the first weight's run,
         :data:`~ellipse_planner.planner.ABANDON_INSIDE` at its minimum,
         :data:`~ellipse_planner.planner.ABANDON_LAST` in the last weight's run).
+    deadline : float, optional
+        A :func:`time.perf_counter` value: the refinement stops at its first Newton step
+        after it and returns where it is (the planner's fallback keeps to its time budget
+        so; the result then depends on the machine's speed, as the fallback's does).
 
     Returns
     -------
@@ -863,7 +868,8 @@ def refine(objective, x0, *, v_max=None, delta=2e-4, weights=(1e4, 1e6), gtol=1e
             LAST_CHECK if last else EARLY_CHECK, lambda z, last=last: keep_going(z, last, False))
         x = _newton(lambda z, h, w=w: evaluate(z, w, h), x, lo, hi, gtol=tol,
                     max_iter=max_iter if last else min(max_iter, warm_max_iter),
-                    ftol=FTOL if last else WARM_FTOL, warn=last, info=info, early=early)
+                    ftol=FTOL if last else WARM_FTOL, warn=last, info=info, early=early,
+                    deadline=deadline)
         if info["stopped"] or (not last and keep_going is not None and not info["capped"]
                                and not keep_going(x, False, True)):
             break
@@ -916,7 +922,8 @@ class _NearPairs:
         return ci[keep], cj[keep]
 
 
-def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None, early=None):
+def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None, early=None,
+            deadline=None):
     """Minimise ``fun(x, hessian)`` on the box ``[lo, hi]`` from ``x`` (:func:`refine`).
 
     Each iteration solves ``(H_FF + lam D) d = -g_F`` on the free variables ``F`` (those not on
@@ -927,8 +934,9 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None, e
     rounding (the function is then flat to rounding near ``x``).  Fixed-order arithmetic
     throughout (:func:`~ellipse_planner.fixed_order.cholesky_solve`).  ``early``
     ``(k, go_on)``, if given: after ``k`` accepted steps the run stops when ``go_on(x)`` is
-    False.  ``info`` (a dict, if given) gets ``"capped"``: whether the run stopped at
-    ``max_iter``, and ``"stopped"``: whether ``go_on`` stopped it.
+    False; after ``deadline`` (a :func:`time.perf_counter` value, if given) it stops.
+    ``info`` (a dict, if given) gets ``"capped"``: whether the run stopped at ``max_iter``,
+    and ``"stopped"``: whether ``go_on`` or the deadline stopped it.
     """
     info = {} if info is None else info
     info["capped"] = info["stopped"] = False
@@ -936,7 +944,8 @@ def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None, e
     lam = 1e-3
     small = 0  # consecutive accepted steps that lowered f by at most ftol (relative)
     for it in range(max_iter):
-        if early is not None and it == early[0] and not early[1](x):
+        if (early is not None and it == early[0] and not early[1](x)) or (
+                deadline is not None and time.perf_counter() > deadline):
             info["stopped"] = True
             return x
         free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))

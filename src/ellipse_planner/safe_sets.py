@@ -80,6 +80,7 @@ import numpy as np
 
 from .checks import check_count, lookup, nonneg, nonneg_number, register
 from .geometry import body_frame, ellipse_extent, ellipse_extent_pieces, uncertain_box
+from .scenario_model import boxes
 
 __all__ = [
     "N_DIRECTIONS",
@@ -265,10 +266,13 @@ def _frames(safe_set, obstacles, t):
                 a is b for a, b in zip(hit[1], obstacles, strict=True)):
             _FRAME_CACHE.move_to_end(key)
             return hit[2]
-    shape = (len(obstacles), t.size)
-    xc, yc, theta, a_out, b_out = (np.empty(shape) for _ in range(5))
-    for i, o in enumerate(obstacles):
-        xc[i], yc[i], theta[i], a_out[i], b_out[i] = safe_set.frame(o, t)
+    if type(safe_set).frame is SafeSet.frame:  # the paper's box: every obstacle's at once
+        xc, yc, theta, a_out, b_out = boxes(obstacles, t)
+    else:
+        shape = (len(obstacles), t.size)
+        xc, yc, theta, a_out, b_out = (np.empty(shape) for _ in range(5))
+        for i, o in enumerate(obstacles):
+            xc[i], yc[i], theta[i], a_out[i], b_out[i] = safe_set.frame(o, t)
     arrays = (xc, yc, theta, a_out, b_out, np.cos(theta), np.sin(theta))
     for arr in arrays:
         arr.setflags(write=False)

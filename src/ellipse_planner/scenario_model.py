@@ -297,6 +297,59 @@ class Obstacle:
         return xc, yc, th, np.asarray(a_rb), np.asarray(b_rb)
 
 
+def boxes(obstacles, t):
+    """Every obstacle's :meth:`Obstacle.box` at times ``t`` [s] ``(T,)``, stacked: five
+    ``(O, T)`` arrays ``xc, yc, theta, a_rb, b_rb``, the same bits as the obstacles one by one.
+
+    A crowd's safe sets need this at every time grid of a plan (the objective's samples, each
+    lattice's layers, the certificate's rounds), and one obstacle's box is some forty numpy
+    calls on a short array.  The obstacles whose centre and rotation are :class:`Sinusoid`
+    and whose bounds are constant are evaluated together, a group of the same term counts at
+    a time, with every element computed by the same operations in the same order as
+    :meth:`Obstacle.box` does; the others one by one.
+    """
+    obstacles = tuple(obstacles)
+    t = np.asarray(t, dtype=float)
+    out = tuple(np.empty((len(obstacles), t.size)) for _ in range(5))
+    groups = {}
+    for i, o in enumerate(obstacles):
+        models = (o.x, o.y, o.theta) if type(o) is Obstacle else ()
+        if o._held is not None and models and all(type(m) is Sinusoid for m in models):
+            groups.setdefault(tuple(len(m.terms) for m in models), []).append(i)
+        else:
+            for arr, row in zip(out, o.box(t), strict=True):
+                arr[i] = row
+    for index in groups.values():
+        group = [obstacles[i] for i in index]
+        xc, yc, th = (_sinusoids([getattr(o, attr) for o in group], t)
+                      for attr in ("x", "y", "theta"))
+        h, k, tb = (np.array([o._held[j] for o in group])[:, None] for j in range(3))
+        if not (np.isfinite(th).all() and all(np.all((v >= 0) & (v < np.inf))
+                                             for v in (h, k, tb))):
+            for i in index:  # the checked form, one by one, for its message
+                for arr, row in zip(out, obstacles[i].box(t), strict=True):
+                    arr[i] = row
+            continue
+        a = np.array([np.float64(o.a) for o in group])[:, None]
+        b = np.array([np.float64(o.b) for o in group])[:, None]
+        a_rb, b_rb = box_half_widths(a, b, th, h, k, tb)
+        for arr, rows in zip(out, (xc, yc, th, a_rb, b_rb), strict=True):
+            arr[index] = rows
+    return out
+
+
+def _sinusoids(models, t):
+    """:class:`Sinusoid` ``models`` of the same term count at ``t``, stacked ``(M, T)``: each
+    row the bits of ``model(t)``."""
+    out = np.empty((len(models), t.size))
+    out[:] = np.array([float(m.c0) for m in models])[:, None]
+    for j in range(len(models[0].terms)):
+        amp, omega, phi = (np.array([m.terms[j][q] for m in models])[:, None]
+                           for q in range(3))
+        out += amp * np.sin(omega * t + phi)
+    return out
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Obstacles plus the planning problem's domain, start, goal and horizon.
