@@ -573,3 +573,39 @@ def test_scenario_to_toml_round_trips_every_model(models, shared):
     assert scenario_to_toml(back) == scenario_to_toml(
         scenario_from_dict(tomllib.loads(scenario_to_toml(back))))
     assert ("[uncertainty]" in text) == (len(set(models)) == 1)
+
+
+def test_boxes_of_many_obstacles_are_each_ones_box_bit_for_bit():
+    # scenario_model.boxes evaluates the Sinusoid obstacles with constant bounds together:
+    # the same bits as each one's box, for the others too (tables, growing bounds), on any
+    # time grid.
+    import dataclasses
+
+    from ellipse_planner.gallery import gallery_scenario
+    from ellipse_planner.scenario_model import Obstacle, Sinusoid, Table, boxes
+
+    rng = np.random.default_rng(0)
+
+    def wave(n):
+        return Sinusoid(rng.uniform(-2, 2), tuple(
+            (rng.uniform(0, 0.5), rng.uniform(0, 3), rng.uniform(0, 7)) for _ in range(n)))
+
+    obstacles = [Obstacle(f"o{i}", rng.uniform(1e-3, 0.3), rng.uniform(1e-3, 0.3),
+                          wave(rng.integers(0, 3)), wave(rng.integers(0, 3)),
+                          wave(rng.integers(0, 3)), h=rng.uniform(0, 0.05),
+                          k=rng.uniform(0, 0.05),
+                          theta_bound=float(rng.choice([0.0, rng.uniform(0, 3.5)])))
+                 for i in range(120)]
+    for name in ("crowd", "crossing", "narrow-gap", "paper"):
+        obstacles += gallery_scenario(name).obstacles
+    walker = obstacles[0]
+    obstacles.append(dataclasses.replace(walker, name="walker", x=Table((0.0, 10.0), (0.1, 0.9))))
+    obstacles.append(Obstacle("growing", 0.05, 0.02, walker.x, walker.y, walker.theta,
+                              uncertainty=Growing(h=0.01, h_rate=0.02, theta_bound_rate=0.1)))
+    for t in (np.linspace(0, 10, 1001), np.arange(0, 10.0001, 0.0431), np.array([2.5]),
+              rng.uniform(0, 10, 77)):
+        stacked = boxes(obstacles, t)
+        assert all(arr.shape == (len(obstacles), t.size) for arr in stacked)
+        for i, o in enumerate(obstacles):
+            for got, want in zip(stacked, o.box(t), strict=True):
+                assert got[i].tobytes() == np.broadcast_to(want, t.shape).tobytes(), o.name
