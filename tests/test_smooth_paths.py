@@ -869,3 +869,30 @@ def test_the_fallback_refines_within_the_budget(monkeypatch):
     x0 = fit_to_samples(fam, space_time_seed(obj, v_max=1.5), SC.domain)
     assert np.array_equal(real(obj, x0, v_max=1.5, deadline=0.0), x0)
     assert not np.array_equal(real(obj, x0, v_max=1.5), x0)
+
+
+def test_broad_phase_blocks_keep_exactly_the_pairs_of_the_full_test():
+    # _NearPairs tests only the sample blocks where the path's box meets an obstacle's swept
+    # box: the pairs and their order are those of the test on every (obstacle, sample) pair,
+    # for any path and any number of samples covered (block edges included).
+    import ellipse_planner.refine as refine_module
+    from ellipse_planner.gallery import gallery_scenario
+
+    sc = gallery_scenario("crowd", n_obstacles=200)
+    path = bspline_path(sc, order=4, control_points=7)
+    obj = Objective(sc, path, margin=0.003)
+    grid = obj.grid
+    reach = np.hypot(grid.half_u + 2e-4, grid.half_v + 2e-4)
+    near = refine_module._NearPairs(path, grid, reach, obj.t)
+    rng = np.random.default_rng(1)
+    total = 0
+    for n_cover in (0, 1, 31, 32, 33, 500, obj.t.size):
+        for _ in range(5):
+            pos = rng.uniform(0, 1, size=(n_cover, 2)).cumsum(axis=0) / max(n_cover, 1)
+            grow = reach[:, :n_cover] + near.pad
+            full = np.nonzero((np.abs(pos[None, :, 0] - grid.xc[:, :n_cover]) < grow)
+                              & (np.abs(pos[None, :, 1] - grid.yc[:, :n_cover]) < grow))
+            ci, cj = near._candidates(pos, n_cover)
+            assert np.array_equal(ci, full[0]) and np.array_equal(cj, full[1])
+            total += ci.size
+    assert total > 1000  # the paths do pass near the crowd

@@ -61,6 +61,7 @@ LAST_CHECK = 50
 # curvature of 1e7), and hundreds of such steps bought less than 1e-6 of length.
 FTOL = 1e-10  # the last weight
 WARM_FTOL = 1e-7  # the weights before it
+NEAR_BLOCK = 32  # [samples] the blocks of _NearPairs' rebuild
 NEAR_PAD = 0.5  # the broad phase's candidates reach this share of the largest reach further
 WARM_GTOL = 1e-3  # gradient tolerance of the weights before the last
 SPEED_MARGIN = 1e-3  # relative: refine aims at v_max (1 - SPEED_MARGIN), so it lands inside
@@ -889,6 +890,12 @@ class _NearPairs:
     so while ``D < R`` every pair within ``reach`` of the new samples is a candidate: the
     filters applied to the candidates keep exactly the pairs, in the same row-major order,
     that they keep applied to every pair.  Otherwise the candidates are rebuilt there.
+
+    A rebuild tests only the (obstacle, sample) pairs of the blocks of :data:`NEAR_BLOCK`
+    samples where the path's bounding box meets the box that the obstacle's centre, grown by
+    ``reach + R``, sweeps in that block (kept from the start): the pairs outside such blocks
+    fail the test, so the same pairs come out, in the same order, for a tenth of the work in
+    a crowd.
     """
 
     def __init__(self, path, grid, reach, t):
@@ -896,6 +903,17 @@ class _NearPairs:
         self.pad = NEAR_PAD * float(np.max(reach)) if reach.size else 0.0
         self.factors = path.derivative_factors()
         self.ref = None
+        self.grow = reach + self.pad  # (O, T)
+        # per (obstacle, block): the box the grown centre sweeps, widened by a rounding's
+        # worth so that no pair the test keeps falls outside it
+        starts = np.arange(0, t.size, NEAR_BLOCK)
+        slack = 1e-9 * (1.0 + float(np.max(np.abs(grid.xc), initial=0.0))
+                        + float(np.max(np.abs(grid.yc), initial=0.0))
+                        + float(np.max(self.grow, initial=0.0)))
+        self.sweep = tuple(
+            op.reduceat(c + sign * self.grow, starts, axis=1) + sign * slack
+            if t.size and reach.size else np.empty((reach.shape[0], 0))
+            for c in (grid.xc, grid.yc) for op, sign in ((np.minimum, -1.0), (np.maximum, 1.0)))
 
     def __call__(self, pts, T, n_move):
         if self.ref is not None:
@@ -910,16 +928,36 @@ class _NearPairs:
         n_cover = int(min(self.t.size, np.searchsorted(self.t, T * (1.0 + NEAR_PAD),
                                                        side="left") + 1))
         s = np.minimum(self.t[:n_cover] / T, 1.0)
-        pos = matmul(self.path.basis_at(s), pts)
-        grow = self.reach[:, :n_cover] + self.pad
-        near = ((np.abs(pos[None, :, 0] - self.grid.xc[:, :n_cover]) < grow)
-                & (np.abs(pos[None, :, 1] - self.grid.yc[:, :n_cover]) < grow))
-        ci, cj = np.nonzero(near)
+        pos = self.path.local_positions(*self.path.local_basis(s), pts)
+        ci, cj = self._candidates(pos, n_cover)
         diff = np.diff(pts, axis=0)
         lip = float(np.max(self.factors * np.hypot(diff[:, 0], diff[:, 1])))
         self.ref = (pts.copy(), T, lip, n_cover, ci, cj)
         keep = cj < n_move
         return ci[keep], cj[keep]
+
+    def _candidates(self, pos, n_cover):
+        """``np.nonzero`` of ``|pos_j - c_oj| < grow_oj`` along x and y over ``(O, n_cover)``,
+        tested on the blocks where the boxes meet only (class docstring)."""
+        grid, grow, B = self.grid, self.grow, NEAR_BLOCK
+        if n_cover == 0 or grow.size == 0:
+            return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
+        starts = np.arange(0, n_cover, B)
+        nb = starts.size
+        x_lo, x_hi, y_lo, y_hi = (b[:, :nb] for b in self.sweep)
+        meet = ((np.maximum.reduceat(pos[:, 0], starts)[None] > x_lo)
+                & (np.minimum.reduceat(pos[:, 0], starts)[None] < x_hi)
+                & (np.maximum.reduceat(pos[:, 1], starts)[None] > y_lo)
+                & (np.minimum.reduceat(pos[:, 1], starts)[None] < y_hi))
+        ob, bk = np.nonzero(meet)  # row-major: by obstacle, then block
+        jj = bk[:, None] * B + np.arange(B)  # (P, B): each block's samples, in order
+        valid = jj < n_cover
+        jc = np.minimum(jj, n_cover - 1)
+        oo = np.broadcast_to(ob[:, None], jj.shape)
+        g = grow[oo, jc]
+        hit = (valid & (np.abs(pos[jc, 0] - grid.xc[oo, jc]) < g)
+               & (np.abs(pos[jc, 1] - grid.yc[oo, jc]) < g))
+        return oo[hit], jj[hit]
 
 
 def _newton(fun, x, lo, hi, *, gtol, max_iter, ftol=0.0, warn=True, info=None, early=None,
