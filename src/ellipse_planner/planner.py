@@ -134,7 +134,10 @@ ABANDON_INSIDE = 0.075
 #: run, at twice the time: in the gallery's runs (crowds of 50 and 200 and the narrow gap, 10
 #: seeds each, 45 routes) every route that certified had at most 0.08 s of samples inside by
 #: then, and the 7 routes with 0.16 s or more had none certify (one of them, in the narrow gap,
-#: went on for 400 iterations first).  The next route is tried at once.
+#: went on for 400 iterations first).  The next route is tried at once.  It is a heuristic,
+#: not a proof: on notebook 06's panel grid (the paper's scene) the shortest route of order 5
+#: with 12 control points, inside for 0.15 s at that point, had certified at 1.5607 after a
+#: long refinement; given up, the brisk route certified at 1.4464 in a sixth of the time.
 ABANDON_EARLY = 2.0 * ABANDON_INSIDE
 #: [s] And :data:`~ellipse_planner.refine.LAST_CHECK` steps into the last weight's run, any
 #: sample inside the sets themselves: in the same runs, every route that certified had none
