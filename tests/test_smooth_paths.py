@@ -653,15 +653,21 @@ def test_detour_is_the_shortest_timed_bend_around_a_post_on_the_line():
     assert "near-direct detour" in res.message
 
 
-def test_a_time_budget_holds_the_fallback_and_says_so(monkeypatch):
-    # Every seed route fails (none is tried): the GA fallback runs.  With no time left it
-    # stops after its first generation, refines its best member only, and says so; with
-    # time it refines its three best members.
+def _without_seed_routes(monkeypatch):
+    """The planner module with no seed route to try: every plan goes to the GA fallback."""
     from ellipse_planner import planner
 
     monkeypatch.setattr(planner, "SEED_ROUTES", ())
     monkeypatch.setattr(planner, "DIRECT_ROUTE", None)
     monkeypatch.setattr(planner, "DETOUR_ROUTE", None)
+    return planner
+
+
+def test_a_time_budget_holds_the_fallback_and_says_so(monkeypatch):
+    # Every seed route fails (none is tried): the GA fallback runs.  With no time left it
+    # stops after its first generation, refines its best member only, and says so; with
+    # time it refines its three best members.
+    planner = _without_seed_routes(monkeypatch)
     fam = bspline_path(SC)
     refined = []
     real = planner.refine
@@ -847,11 +853,7 @@ def test_the_fallback_refines_within_the_budget(monkeypatch):
     # the budget; refine stops at it (a deadline already past: the start, untouched).
     import time
 
-    from ellipse_planner import planner
-
-    monkeypatch.setattr(planner, "SEED_ROUTES", ())
-    monkeypatch.setattr(planner, "DIRECT_ROUTE", None)
-    monkeypatch.setattr(planner, "DETOUR_ROUTE", None)
+    planner = _without_seed_routes(monkeypatch)
     fam = bspline_path(SC)
     seen = []
     real = planner.refine
