@@ -197,12 +197,15 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
         (``done``), under :data:`ABANDON_EARLY` early in it, at most :data:`ABANDON_LAST`
         in the last weight's (``last``); else their time and where is put in ``inside``."""
         held = float(blocked.collisions(z[None])[0]) * blocked.dt
-        if held > ABANDON_LAST if last else held >= (ABANDON_INSIDE if done
-                                                      else ABANDON_EARLY):
-            inside.append((held, "in the last weight" if last else "after the first weight"
-                           if done else "into the first weight"))
-            return False
-        return True
+        if last:
+            over, where = held > ABANDON_LAST, f"{LAST_CHECK} steps in the last weight"
+        elif done:
+            over, where = held >= ABANDON_INSIDE, "after the first weight"
+        else:
+            over, where = held >= ABANDON_EARLY, f"{EARLY_CHECK} steps into the first weight"
+        if over:
+            inside.append((held, where))
+        return not over
 
     def timed_certify(x):
         """``problem.certify(x)``; its seconds go to ``checks`` (if given)."""
@@ -234,11 +237,9 @@ def _seed_stage(problem, objective_at, margin, gen, tried, deadline, x0=None, un
             if inside:
                 cost_x = _path_cost(obj, x)
                 held, where = inside[0]
-                steps = {"into the first weight": f"{EARLY_CHECK} steps ",
-                         "in the last weight": f"{LAST_CHECK} steps "}.get(where, "")
                 entry.update(certified=False, cost=cost_x, margin=m, converged=False,
                              message=f"given up: inside the sets for {held:.3g} s of samples "
-                                     f"{steps}{where}")
+                                     f"{where}")
                 if unproved is not None:
                     unproved.append((cost_x, x))
                 return

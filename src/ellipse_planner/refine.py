@@ -216,8 +216,9 @@ def space_time_seed(objective, *, v_max, h=None, dt=None, clearance=None, avoid=
         ends = np.minimum(np.hypot(X - sc.start[0], Y - sc.start[1]),
                           np.hypot(X - sc.goal[0], Y - sc.goal[1])) < 4.0 * h
 
-    # the cache's entry for this lattice: packed flags per layer block, and their bytes
-    key = (float(h), float(dt), float(grow), nx, ny, float(xs[0]), float(ys[0]))
+    # the cache's entry for this lattice (the objective fixes the rest): packed flags per
+    # layer block
+    key = (float(h), float(dt), float(grow))
     cached = None
     if free_cache is not None:
         if free_cache.get("objective") is not objective:
@@ -894,12 +895,12 @@ class _NearPairs:
     A rebuild tests only the (obstacle, sample) pairs of the blocks of :data:`NEAR_BLOCK`
     samples where the path's bounding box meets the box that the obstacle's centre, grown by
     ``reach + R``, sweeps in that block (kept from the start): the pairs outside such blocks
-    fail the test, so the same pairs come out, in the same order, for a tenth of the work in
-    a crowd.
+    fail the test, so the same pairs come out, in the same order, for about a seventh of the
+    work in the gallery's crowd of 200.
     """
 
     def __init__(self, path, grid, reach, t):
-        self.path, self.grid, self.reach, self.t = path, grid, reach, t
+        self.path, self.grid, self.t = path, grid, t
         self.pad = NEAR_PAD * float(np.max(reach)) if reach.size else 0.0
         self.factors = path.derivative_factors()
         self.ref = None

@@ -289,12 +289,21 @@ class Obstacle:
         xc, yc, th = self.nominal(t)
         h, k, tb = self._held or self.bounds(np.asarray(t, dtype=float))
         tf, h, k, tb = (np.asarray(v, dtype=float) for v in (th, h, k, tb))
-        if (np.isfinite(tf).all() and all(np.all((v >= 0) & (v < np.inf)) for v in (h, k, tb))):
+        if _box_arguments_hold(tf, h, k, tb):
             # a and b were checked when the obstacle was made: the same arithmetic, unchecked
             a_rb, b_rb = box_half_widths(np.float64(self.a), np.float64(self.b), tf, h, k, tb)
         else:  # the checked form, for its message
             a_rb, b_rb = uncertain_box(self.a, self.b, th, h, k, tb)
         return xc, yc, th, np.asarray(a_rb), np.asarray(b_rb)
+
+
+def _box_arguments_hold(theta, h, k, theta_bound):
+    """Whether :func:`~ellipse_planner.geometry.uncertain_box`'s checks would pass on these
+    (float arrays; an obstacle's semi-axes were checked when it was made): the rotation
+    finite, the bounds >= 0 and finite.  Then :func:`~ellipse_planner.geometry.
+    box_half_widths` gives the same bits without them."""
+    return bool(np.isfinite(theta).all()
+                and all(np.all((v >= 0) & (v < np.inf)) for v in (h, k, theta_bound)))
 
 
 def boxes(obstacles, t):
@@ -324,8 +333,7 @@ def boxes(obstacles, t):
         xc, yc, th = (_sinusoids([getattr(o, attr) for o in group], t)
                       for attr in ("x", "y", "theta"))
         h, k, tb = (np.array([o._held[j] for o in group])[:, None] for j in range(3))
-        if not (np.isfinite(th).all() and all(np.all((v >= 0) & (v < np.inf))
-                                             for v in (h, k, tb))):
+        if not _box_arguments_hold(th, h, k, tb):
             for i in index:  # the checked form, one by one, for its message
                 for arr, row in zip(out, obstacles[i].box(t), strict=True):
                     arr[i] = row
