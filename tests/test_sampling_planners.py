@@ -146,3 +146,47 @@ def test_readme_states_each_gallery_verdict(gallery):
     # README's per-scene table: | scene | ours against InformedRRT* 5 s | ...
     for scene, verdict in gallery_verdicts(gallery).items():
         assert f"| {scene} | {verdict} |" in README
+
+
+@pytest.fixture(scope="module")
+def family_floor():
+    """benchmarks/bench_family_floor.py as a module, and its committed JSON."""
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_family_floor", ROOT / "benchmarks" / "bench_family_floor.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    doc = json.loads((ROOT / "benchmarks" / "results_family_floor.json").read_text())
+    return bench, doc
+
+
+def test_family_floor_summary_and_readmes_follow_from_its_rows(family_floor, gallery):
+    bench, doc = family_floor
+    assert {r["scene"] for r in doc["summary"]} == set(gallery["settings"]["configs"])
+    assert bench.summarise(gallery, doc["floor"], doc["more_control_points"]) == doc["summary"]
+    for line in bench.table(doc["summary"]).splitlines():
+        line = re.sub(r"\s+", " ", line)
+        assert line in README and line in BENCH_README, f"a README lacks the row {line!r}"
+    crowd = next(r for r in doc["summary"] if r["scene"] == "gallery:crowd:50")
+    # the claim the READMEs make from it: on the crowd of 50 even the uncertified margin 0
+    # leaves the family no shorter than InformedRRT* 5 s in median, and none certifies there
+    assert crowd["floor_0"] >= crowd["peer_median"] and crowd["certified_0"] == 0
+    assert crowd["cp12_median"] > crowd["peer_median"]
+
+
+def test_family_floor_rows_are_the_same_bits_when_refined_again(family_floor, gallery):
+    # One seed of the crowd of 50, both starts, at the planner's margin and at 0: the
+    # refinement computes every product in a fixed order, so the committed rows come back
+    # bit for bit on any machine (and a change to the refinement shows here as a stale file).
+    bench, doc = family_floor
+    seed, scene = 3, "gallery:crowd:50"
+    one = dict(gallery, runs=[r for r in gallery["runs"] if r["seed"] == seed])
+    rows = bench.floor_rows(one, scene, margins=(0.003, 0.0), max_iter=doc["max_iter"])
+    assert [(r["start"], r["margin"]) for r in rows] == [
+        ("ours", 0.003), ("ours", 0.0), ("InformedRRTstar", 0.003), ("InformedRRTstar", 0.0)]
+    for row in rows:
+        (kept,) = [k for k in doc["floor"] if (k["scene"], k["seed"], k["start"], k["margin"])
+                   == (scene, seed, row["start"], row["margin"])]
+        assert row["x"] == kept["x"] and row["certified"] == kept["certified"]
