@@ -150,16 +150,10 @@ def test_readme_states_each_gallery_verdict(gallery):
 
 @pytest.fixture(scope="module")
 def family_floor():
-    """benchmarks/bench_family_floor.py as a module, and its committed JSON."""
-    import importlib.util
-    import json
+    """The study's functions and its committed JSON (benchmarks/bench_family_floor.py)."""
+    from ellipse_planner.studies import family_floor as study
 
-    spec = importlib.util.spec_from_file_location(
-        "bench_family_floor", ROOT / "benchmarks" / "bench_family_floor.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    doc = json.loads((ROOT / "benchmarks" / "results_family_floor.json").read_text())
-    return bench, doc
+    return study, study.load_family_floor()
 
 
 def test_family_floor_summary_and_readmes_follow_from_its_rows(family_floor, gallery):

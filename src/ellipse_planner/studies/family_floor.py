@@ -1,0 +1,182 @@
+"""How short the gallery benchmark's smooth family can be (issue 19; notebook 06 §2b).
+
+The gallery benchmark (``benchmarks/bench_ompl.py --gallery``) plans with a clamped cubic
+B-spline of 7 control points and a free arrival (``bench_ompl.OURS``) against InformedRRT* at
+5 s.  ``benchmarks/bench_family_floor.py`` runs the functions here on that run's own paths and
+writes ``benchmarks/results_family_floor.json``:
+
+1. **The family near both planners' routes** (:func:`floor_rows`).  For every scene and seed,
+   two starts: our planned path (its parameters from the run) and InformedRRT* 5 s's
+   polyline fitted to the family (:func:`~ellipse_planner.refine.fit_to_samples`).  Each is
+   refined (:func:`~ellipse_planner.refine.refine`, the planner's weights) on the boxes grown
+   by each margin of :data:`MARGINS` and certified (``Problem.certify``, continuous time).
+   The margin 0 still keeps the refinement's ``delta`` (2e-4) off the boxes; a path refined
+   there that does not certify is a lower estimate of what the family reaches near that
+   route, not a path.
+2. **More control points** (:func:`more_points_rows`): the benchmark's plan (``plan(...,
+   v_max=1.5, time_budget=5.0)``, its seeds) with :data:`MORE_CONTROL_POINTS` control points.
+
+Local refinement finds a local optimum near its start, so item 1 is what the family reaches
+near those routes, not a global bound.  The refined parameters are the same bit for bit on
+every machine (the refinement computes in a fixed order); the times are the machine's.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from ..gallery import scenario_from_spec
+from ..paths import bspline_path
+from ..planner import Problem, plan
+from ..refine import fit_to_samples, refine
+from .sampling_planners import find_results, load_results
+
+__all__ = ["BUDGET", "FAMILY", "FLOOR_RESULTS", "MARGINS", "MAX_ITER", "MORE_CONTROL_POINTS",
+           "PEER", "floor_rows", "load_family_floor", "more_points_rows", "summarise", "table"]
+
+#: The study's file (``benchmarks/bench_family_floor.py``).
+FLOOR_RESULTS = "results_family_floor.json"
+FAMILY = {"order": 4, "control_points": 7, "free_arrival": True}  # bench_ompl.OURS
+BUDGET = 5.0  # [s] bench_ompl.OURS_BUDGET: ours' time budget in the gallery run
+PEER = ("InformedRRTstar", 5.0)  # the Done-when item's peer: planner, budget [s]
+MARGINS = (0.003, 0.0015, 0.0)  # [length] box growth while refining (0.003: the planner's)
+MORE_CONTROL_POINTS = (9, 12)
+MAX_ITER = 500  # Newton iterations per weight (the planner's seed routes: 200)
+
+
+def _runs(gallery, scene, planner, budget):
+    """``{seed: run}`` of one configuration in the gallery run."""
+    return {r["seed"]: r for r in gallery["runs"]
+            if (r["scene"], r["planner"], r["budget"]) == (scene, planner, budget)}
+
+
+def floor_rows(gallery, scene, margins=MARGINS, max_iter=MAX_ITER, progress=None):
+    """Item 1 of the module docstring for one scene: a JSON-able row per seed, start and
+    margin."""
+    sc = scenario_from_spec(scene)
+    family = bspline_path(sc, **FAMILY)
+    v_max = gallery["settings"]["v_max"]
+    problem = Problem(sc, path=family, v_max=v_max)
+    objectives = {m: problem.objective(m) for m in margins}
+    ours, peer = _runs(gallery, scene, "ours", 0.0), _runs(gallery, scene, *PEER)
+    rows = []
+    for seed in sorted(set(ours) | set(peer)):
+        starts = []
+        if seed in ours and ours[seed]["success"]:
+            starts.append(("ours", np.asarray(ours[seed]["x"], dtype=float)))
+        if seed in peer and peer[seed]["success"]:
+            starts.append((PEER[0], fit_to_samples(family, np.asarray(peer[seed]["path"]),
+                                                   sc.domain)))
+        for label, x0 in starts:
+            for m in margins:
+                began = time.perf_counter()
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", RuntimeWarning)
+                    x = refine(objectives[m], x0, v_max=v_max, max_iter=max_iter,
+                               warm_max_iter=max_iter)
+                cert = problem.certify(x)
+                rows.append({"scene": scene, "seed": seed, "start": label, "margin": m,
+                             "length": float(family.length(x[None])[0]),
+                             "start_length": float(family.length(x0[None])[0]),
+                             "certified": bool(cert.certified), "message": cert.message,
+                             "converged": not any("no convergence" in str(c.message)
+                                                  for c in caught),
+                             "seconds": time.perf_counter() - began, "x": x.tolist()})
+        if progress:
+            progress(f"{scene} seed {seed}: {len(starts)} starts refined")
+    return rows
+
+
+def more_points_rows(gallery, scene, counts=MORE_CONTROL_POINTS, progress=None):
+    """Item 2 of the module docstring for one scene: a JSON-able row per count and seed."""
+    v_max = gallery["settings"]["v_max"]
+    rows = []
+    for n in counts:
+        for seed in gallery["settings"]["seeds"]:
+            sc = scenario_from_spec(scene)
+            family = bspline_path(sc, **{**FAMILY, "control_points": n})
+            began = time.perf_counter()
+            with warnings.catch_warnings(record=True):
+                warnings.simplefilter("always", RuntimeWarning)
+                res = plan(sc, rng=seed, path=family, v_max=v_max, time_budget=BUDGET)
+            rows.append({"scene": scene, "seed": seed, "control_points": n,
+                         "seconds": time.perf_counter() - began,
+                         "certified": bool(res.certified), "fallback": bool(res.fallback),
+                         "length": float(res.path_length)})
+            if progress:
+                progress(f"{scene}, {n} control points, seed {seed}: "
+                         f"{rows[-1]['seconds']:.2f} s")
+    return rows
+
+
+def _median(values):
+    return float(np.median(values)) if len(values) else float("nan")
+
+
+def summarise(gallery, floor, more):
+    """Per scene: the peer's and ours' medians in the gallery run, the family's median near
+    the routes per margin (each seed's shortest over its starts; certified only, except the
+    margin 0's lower estimate over all), and the plans with more control points."""
+    out = []
+    for scene in dict.fromkeys(r["scene"] for r in floor):
+        peer = [r for r in _runs(gallery, scene, *PEER).values() if r["success"]]
+        ours = [r for r in _runs(gallery, scene, "ours", 0.0).values() if r["success"]]
+        row = {"scene": scene,
+               "peer_median": _median([r["length"] for r in peer]),
+               "peer_certified_median": _median([r["length"] for r in peer
+                                                 if r["certify"]["certified"]]),
+               "ours_median": _median([r["length"] for r in ours if r["certify"]["certified"]])}
+        rows = [r for r in floor if r["scene"] == scene]
+        for m in sorted({r["margin"] for r in rows}, reverse=True):
+            best = {}
+            for r in rows:
+                if r["margin"] == m and (r["certified"] or m == 0.0):
+                    best[r["seed"]] = min(best.get(r["seed"], np.inf), r["length"])
+            row[f"floor_{m:g}"] = _median(list(best.values()))
+            row[f"floor_{m:g}_seeds"] = len(best)
+            row[f"certified_{m:g}"] = len({r["seed"] for r in rows
+                                           if r["margin"] == m and r["certified"]})
+        for n in sorted({r["control_points"] for r in more if r["scene"] == scene}):
+            mine = [r for r in more if r["scene"] == scene and r["control_points"] == n]
+            row[f"cp{n}_median"] = _median([r["length"] for r in mine if r["certified"]])
+            row[f"cp{n}_certified"] = sum(r["certified"] for r in mine)
+            row[f"cp{n}_median_seconds"] = _median([r["seconds"] for r in mine])
+            row[f"cp{n}_max_seconds"] = max(r["seconds"] for r in mine)
+            row[f"cp{n}_fallbacks"] = sum(r["fallback"] for r in mine)
+        out.append(row)
+    return out
+
+
+def table(summary):
+    """The summary as a Markdown table (the README's and ``benchmarks/README.md``'s)."""
+    margins = sorted({float(k.split("_")[1]) for r in summary for k in r
+                      if k.startswith("floor_") and not k.endswith("_seeds")}, reverse=True)
+    counts = sorted({int(k[2:].split("_")[0]) for r in summary for k in r
+                     if k.startswith("cp") and k.endswith("_median")})
+    head = (["scene", "InformedRRT\\* 5 s (certified)", "ours (gallery run)"]
+            + [f"near the routes, margin {m:g}" + (" (not certified)" if m == 0 else "")
+               for m in margins]
+            + [f"{n} control points: median, certified, median / worst time [s]"
+               for n in counts])
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for r in summary:
+        cells = [r["scene"], f"{r['peer_median']:.4f} ({r['peer_certified_median']:.4f})",
+                 f"{r['ours_median']:.4f}"]
+        for m in margins:
+            cells.append(f"{r[f'floor_{m:g}']:.4f}" if m == 0 else
+                         f"{r[f'floor_{m:g}']:.4f} ({r[f'floor_{m:g}_seeds']}/10)")
+        for n in counts:
+            cells.append(f"{r[f'cp{n}_median']:.4f}, {r[f'cp{n}_certified']}/10, "
+                         f"{r[f'cp{n}_median_seconds']:.2f} / {r[f'cp{n}_max_seconds']:.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def load_family_floor(path=None):
+    """The study's JSON (``benchmarks/results_family_floor.json``) as a dict: ``summary``
+    (:func:`summarise`), ``floor`` (:func:`floor_rows`), ``more_control_points``
+    (:func:`more_points_rows`) and the run's settings and machine."""
+    return load_results(find_results(FLOOR_RESULTS) if path is None else path)
