@@ -5,11 +5,12 @@ Issue 19 asks the smooth planner (``plan --path bspline --order 4 --control-poin
 at 5 s on every gallery scene.  In the gallery run (``bench_ompl.py --gallery``,
 ``benchmarks/results_ompl_gallery.json``) ours is longer on the paper's scene and on the crowd
 of 50.  This script measures, from that run's own paths, how much of the gap is the planner's
-search and how much the family and the certificate's margin: both planners' routes refined
-in the family at the margins 0.003, 0.0015 and 0, and the same plan with 9 and 12 control
-points (what and how: :mod:`ellipse_planner.studies.family_floor`).  It needs no OMPL.
+search and how much the family and the certificate's margin: ours and InformedRRT*'s routes
+(5 s, and 30 s on the crowds) refined in the family at margins from 0.003 down to 0, and the
+same plan with 9 and 12 control points (what and how:
+:mod:`ellipse_planner.studies.family_floor`).  It needs no OMPL.
 
-Run: ``.venv/bin/python benchmarks/bench_family_floor.py`` (about 3 min on 2 cores; writes
+Run: ``.venv/bin/python benchmarks/bench_family_floor.py`` (about 4 min on 2 cores; writes
 ``benchmarks/results_family_floor.json`` and prints the table, progress on stderr).
 ``--scenes`` picks scenes, ``--max-iter`` the Newton iterations per weight.
 """

@@ -163,15 +163,20 @@ def test_family_floor_summary_and_readmes_follow_from_its_rows(family_floor, gal
     for line in bench.table(doc["summary"]).splitlines():
         line = re.sub(r"\s+", " ", line)
         assert line in README and line in BENCH_README, f"a README lacks the row {line!r}"
-    crowd = next(r for r in doc["summary"] if r["scene"] == "gallery:crowd:50")
-    # the claim the READMEs make from it: on the crowd of 50 even the uncertified margin 0
-    # leaves the family no shorter than InformedRRT* 5 s in median, and none certifies there
-    assert crowd["floor_0"] >= crowd["peer_median"] and crowd["certified_0"] == 0
+    by = {r["scene"]: r for r in doc["summary"]}
+    crowd, paper, big = by["gallery:crowd:50"], by["paper"], by["gallery:crowd:200"]
+    # the claims the READMEs make from it: on the crowd of 50 each seed's shortest certified
+    # path, from any start at any margin, is longer in median than InformedRRT* 5 s's, and
+    # more control points do not help there; on the paper's scene 9 control points do; on the
+    # crowd of 200 InformedRRT*'s routes refined at the planner's margin beat our plans
+    assert crowd["floor_certified"] > crowd["peer_median"] and crowd["seeds"] == 10
     assert crowd["cp12_median"] > crowd["peer_median"]
+    assert paper["cp9_median"] < paper["peer_median"] < paper["floor_certified"]
+    assert big["floor_0.003"] < big["peer_median"] < big["ours_median"]
 
 
 def test_family_floor_rows_are_the_same_bits_when_refined_again(family_floor, gallery):
-    # One seed of the crowd of 50, both starts, at the planner's margin and at 0: the
+    # One seed of the crowd of 50, its three starts, at the planner's margin and at 0: the
     # refinement computes every product in a fixed order, so the committed rows come back
     # bit for bit on any machine (and a change to the refinement shows here as a stale file).
     bench, doc = family_floor
@@ -179,7 +184,8 @@ def test_family_floor_rows_are_the_same_bits_when_refined_again(family_floor, ga
     one = dict(gallery, runs=[r for r in gallery["runs"] if r["seed"] == seed])
     rows = bench.floor_rows(one, scene, margins=(0.003, 0.0), max_iter=doc["max_iter"])
     assert [(r["start"], r["margin"]) for r in rows] == [
-        ("ours", 0.003), ("ours", 0.0), ("InformedRRTstar", 0.003), ("InformedRRTstar", 0.0)]
+        (start, m) for start in ("ours", "InformedRRTstar 5 s", "InformedRRTstar 30 s")
+        for m in (0.003, 0.0)]
     for row in rows:
         (kept,) = [k for k in doc["floor"] if (k["scene"], k["seed"], k["start"], k["margin"])
                    == (scene, seed, row["start"], row["margin"])]

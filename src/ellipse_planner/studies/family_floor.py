@@ -5,14 +5,15 @@ B-spline of 7 control points and a free arrival (``bench_ompl.OURS``) against In
 5 s.  ``benchmarks/bench_family_floor.py`` runs the functions here on that run's own paths and
 writes ``benchmarks/results_family_floor.json``:
 
-1. **The family near both planners' routes** (:func:`floor_rows`).  For every scene and seed,
-   two starts: our planned path (its parameters from the run) and InformedRRT* 5 s's
-   polyline fitted to the family (:func:`~ellipse_planner.refine.fit_to_samples`).  Each is
-   refined (:func:`~ellipse_planner.refine.refine`, the planner's weights) on the boxes grown
-   by each margin of :data:`MARGINS` and certified (``Problem.certify``, continuous time).
-   The margin 0 still keeps the refinement's ``delta`` (2e-4) off the boxes; a path refined
-   there that does not certify is a lower estimate of what the family reaches near that
-   route, not a path.
+1. **The family near the planners' routes** (:func:`floor_rows`).  For every scene and seed,
+   the starts of :data:`STARTS`: our planned path (its parameters from the run), and
+   InformedRRT*'s polylines at 5 s and (on the crowds) 30 s fitted to the family
+   (:func:`~ellipse_planner.refine.fit_to_samples`).  Each is refined
+   (:func:`~ellipse_planner.refine.refine`, the planner's weights) on the boxes grown by each
+   margin of :data:`MARGINS` and certified (``Problem.certify``, continuous time).  The margin
+   0 still keeps the refinement's ``delta`` (2e-4) off the boxes; a path refined there that
+   does not certify is a lower estimate of what the family reaches near that route, not a
+   path.
 2. **More control points** (:func:`more_points_rows`): the benchmark's plan (``plan(...,
    v_max=1.5, time_budget=5.0)``, its seeds) with :data:`MORE_CONTROL_POINTS` control points.
 
@@ -35,14 +36,19 @@ from ..refine import fit_to_samples, refine
 from .sampling_planners import find_results, load_results
 
 __all__ = ["BUDGET", "FAMILY", "FLOOR_RESULTS", "MARGINS", "MAX_ITER", "MORE_CONTROL_POINTS",
-           "PEER", "floor_rows", "load_family_floor", "more_points_rows", "summarise", "table"]
+           "PEER", "STARTS", "floor_rows", "load_family_floor", "more_points_rows",
+           "start_label", "summarise", "table"]
 
 #: The study's file (``benchmarks/bench_family_floor.py``).
 FLOOR_RESULTS = "results_family_floor.json"
 FAMILY = {"order": 4, "control_points": 7, "free_arrival": True}  # bench_ompl.OURS
 BUDGET = 5.0  # [s] bench_ompl.OURS_BUDGET: ours' time budget in the gallery run
 PEER = ("InformedRRTstar", 5.0)  # the Done-when item's peer: planner, budget [s]
-MARGINS = (0.003, 0.0015, 0.0)  # [length] box growth while refining (0.003: the planner's)
+#: The configurations whose paths start the refinement (planner, budget [s]; ours: 0): ours,
+#: the peer's, and InformedRRT* at 30 s where the run has it (the crowds).
+STARTS = (("ours", 0.0), PEER, ("InformedRRTstar", 30.0))
+#: [length] Box growth while refining (0.003: the planner's ``REFINE_MARGIN``).
+MARGINS = (0.003, 0.0015, 0.001, 0.0005, 0.0)
 MORE_CONTROL_POINTS = (9, 12)
 MAX_ITER = 500  # Newton iterations per weight (the planner's seed routes: 200)
 
@@ -53,6 +59,11 @@ def _runs(gallery, scene, planner, budget):
             if (r["scene"], r["planner"], r["budget"]) == (scene, planner, budget)}
 
 
+def start_label(planner, budget):
+    """A start's label in the rows: ``"ours"``, ``"InformedRRTstar 5 s"``."""
+    return planner if planner == "ours" else f"{planner} {budget:g} s"
+
+
 def floor_rows(gallery, scene, margins=MARGINS, max_iter=MAX_ITER, progress=None):
     """Item 1 of the module docstring for one scene: a JSON-able row per seed, start and
     margin."""
@@ -61,15 +72,16 @@ def floor_rows(gallery, scene, margins=MARGINS, max_iter=MAX_ITER, progress=None
     v_max = gallery["settings"]["v_max"]
     problem = Problem(sc, path=family, v_max=v_max)
     objectives = {m: problem.objective(m) for m in margins}
-    ours, peer = _runs(gallery, scene, "ours", 0.0), _runs(gallery, scene, *PEER)
+    by_start = [(start_label(*c), _runs(gallery, scene, *c)) for c in STARTS]
     rows = []
-    for seed in sorted(set(ours) | set(peer)):
+    for seed in sorted(set().union(*(runs for _, runs in by_start))):
         starts = []
-        if seed in ours and ours[seed]["success"]:
-            starts.append(("ours", np.asarray(ours[seed]["x"], dtype=float)))
-        if seed in peer and peer[seed]["success"]:
-            starts.append((PEER[0], fit_to_samples(family, np.asarray(peer[seed]["path"]),
-                                                   sc.domain)))
+        for label, runs in by_start:
+            if seed not in runs or not runs[seed]["success"]:
+                continue
+            x0 = (np.asarray(runs[seed]["x"], dtype=float) if label == "ours" else
+                  fit_to_samples(family, np.asarray(runs[seed]["path"]), sc.domain))
+            starts.append((label, x0))
         for label, x0 in starts:
             for m in margins:
                 began = time.perf_counter()
@@ -119,7 +131,9 @@ def _median(values):
 def summarise(gallery, floor, more):
     """Per scene: the peer's and ours' medians in the gallery run, the family's median near
     the routes per margin (each seed's shortest over its starts; certified only, except the
-    margin 0's lower estimate over all), and the plans with more control points."""
+    margin 0's lower estimate over all) and at any margin (``floor_certified``: each seed's
+    shortest certified path; ``best_certified``: the shortest of all), and the plans with
+    more control points."""
     out = []
     for scene in dict.fromkeys(r["scene"] for r in floor):
         peer = [r for r in _runs(gallery, scene, *PEER).values() if r["success"]]
@@ -130,6 +144,14 @@ def summarise(gallery, floor, more):
                                                  if r["certify"]["certified"]]),
                "ours_median": _median([r["length"] for r in ours if r["certify"]["certified"]])}
         rows = [r for r in floor if r["scene"] == scene]
+        row["seeds"] = len({r["seed"] for r in rows})
+        shortest = {}  # each seed's shortest certified path, at any margin, from any start
+        for r in rows:
+            if r["certified"]:
+                shortest[r["seed"]] = min(shortest.get(r["seed"], np.inf), r["length"])
+        row["floor_certified"] = _median(list(shortest.values()))
+        row["floor_certified_seeds"] = len(shortest)
+        row["best_certified"] = min(shortest.values(), default=float("nan"))
         for m in sorted({r["margin"] for r in rows}, reverse=True):
             best = {}
             for r in rows:
@@ -151,26 +173,31 @@ def summarise(gallery, floor, more):
 
 
 def table(summary):
-    """The summary as a Markdown table (the README's and ``benchmarks/README.md``'s)."""
+    """The summary as a Markdown table (the README's, ``benchmarks/README.md``'s and notebook
+    06's)."""
     margins = sorted({float(k.split("_")[1]) for r in summary for k in r
-                      if k.startswith("floor_") and not k.endswith("_seeds")}, reverse=True)
+                      if k.startswith("floor_") and k.split("_")[1][0].isdigit()
+                      and not k.endswith("_seeds")}, reverse=True)
     counts = sorted({int(k[2:].split("_")[0]) for r in summary for k in r
                      if k.startswith("cp") and k.endswith("_median")})
     head = (["scene", "InformedRRT\\* 5 s (certified)", "ours (gallery run)"]
-            + [f"near the routes, margin {m:g}" + (" (not certified)" if m == 0 else "")
-               for m in margins]
+            + [f"margin {m:g}" for m in margins if m > 0]
+            + ["any margin: median, best", "margin 0 (certified or not)"]
             + [f"{n} control points: median, certified, median / worst time [s]"
                for n in counts])
     lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
     for r in summary:
+        n_seeds = r["seeds"]
         cells = [r["scene"], f"{r['peer_median']:.4f} ({r['peer_certified_median']:.4f})",
                  f"{r['ours_median']:.4f}"]
-        for m in margins:
-            cells.append(f"{r[f'floor_{m:g}']:.4f}" if m == 0 else
-                         f"{r[f'floor_{m:g}']:.4f} ({r[f'floor_{m:g}_seeds']}/10)")
-        for n in counts:
-            cells.append(f"{r[f'cp{n}_median']:.4f}, {r[f'cp{n}_certified']}/10, "
-                         f"{r[f'cp{n}_median_seconds']:.2f} / {r[f'cp{n}_max_seconds']:.2f}")
+        cells += [f"{r[f'floor_{m:g}']:.4f} ({r[f'floor_{m:g}_seeds']}/{n_seeds})"
+                  for m in margins if m > 0]
+        cells.append(f"{r['floor_certified']:.5f}, {r['best_certified']:.5f}")
+        if 0.0 in margins:
+            cells.append(f"{r['floor_0']:.5f}")
+        cells += [f"{r[f'cp{n}_median']:.4f}, {r[f'cp{n}_certified']}/{n_seeds}, "
+                  f"{r[f'cp{n}_median_seconds']:.2f} / {r[f'cp{n}_max_seconds']:.2f}"
+                  for n in counts]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
