@@ -190,3 +190,13 @@ def test_family_floor_rows_are_the_same_bits_when_refined_again(family_floor, ga
         (kept,) = [k for k in doc["floor"] if (k["scene"], k["seed"], k["start"], k["margin"])
                    == (scene, seed, row["start"], row["margin"])]
         assert row["x"] == kept["x"] and row["certified"] == kept["certified"]
+
+
+def test_family_floor_refuses_bad_input_by_name(family_floor, gallery):
+    bench, _ = family_floor
+    with pytest.raises(ValueError, match="'gallery:crowd:75' is not in the gallery run"):
+        bench.floor_rows(gallery, "gallery:crowd:75")
+    with pytest.raises(ValueError, match="margins must be finite and >= 0"):
+        bench.floor_rows(gallery, "paper", margins=(0.003, -0.001))
+    with pytest.raises(ValueError, match="max_iter must be an integer >= 1"):
+        bench.floor_rows(gallery, "paper", max_iter=0)

@@ -66,7 +66,16 @@ def start_label(planner, budget):
 
 def floor_rows(gallery, scene, margins=MARGINS, max_iter=MAX_ITER, progress=None):
     """Item 1 of the module docstring for one scene: a JSON-able row per seed, start and
-    margin."""
+    margin.  ``margins`` [length] must be finite and at least 0, ``max_iter`` at least 1, and
+    ``scene`` one of the gallery run's."""
+    margins = tuple(float(m) for m in margins)
+    if not margins or not all(np.isfinite(m) and m >= 0.0 for m in margins):
+        raise ValueError(f"margins must be finite and >= 0 (got {margins})")
+    if int(max_iter) != max_iter or max_iter < 1:
+        raise ValueError(f"max_iter must be an integer >= 1 (got {max_iter!r})")
+    scenes = list(dict.fromkeys(r["scene"] for r in gallery["runs"]))
+    if scene not in scenes:
+        raise ValueError(f"scene {scene!r} is not in the gallery run (it has {scenes})")
     sc = scenario_from_spec(scene)
     family = bspline_path(sc, **FAMILY)
     v_max = gallery["settings"]["v_max"]
