@@ -33,7 +33,7 @@ from ..gallery import scenario_from_spec
 from ..paths import bspline_path
 from ..planner import Problem, plan
 from ..refine import fit_to_samples, refine
-from .sampling_planners import find_results, load_results
+from .sampling_planners import find_results, gallery_lengths, label, load_results
 
 __all__ = ["BUDGET", "FAMILY", "FLOOR_RESULTS", "MARGINS", "MAX_ITER", "MORE_CONTROL_POINTS",
            "PEER", "STARTS", "floor_rows", "load_family_floor", "more_points_rows",
@@ -85,13 +85,13 @@ def floor_rows(gallery, scene, margins=MARGINS, max_iter=MAX_ITER, progress=None
     rows = []
     for seed in sorted(set().union(*(runs for _, runs in by_start))):
         starts = []
-        for label, runs in by_start:
+        for name, runs in by_start:
             if seed not in runs or not runs[seed]["success"]:
                 continue
-            x0 = (np.asarray(runs[seed]["x"], dtype=float) if label == "ours" else
+            x0 = (np.asarray(runs[seed]["x"], dtype=float) if name == "ours" else
                   fit_to_samples(family, np.asarray(runs[seed]["path"]), sc.domain))
-            starts.append((label, x0))
-        for label, x0 in starts:
+            starts.append((name, x0))
+        for name, x0 in starts:
             for m in margins:
                 began = time.perf_counter()
                 with warnings.catch_warnings(record=True) as caught:
@@ -99,7 +99,7 @@ def floor_rows(gallery, scene, margins=MARGINS, max_iter=MAX_ITER, progress=None
                     x = refine(objectives[m], x0, v_max=v_max, max_iter=max_iter,
                                warm_max_iter=max_iter)
                 cert = problem.certify(x)
-                rows.append({"scene": scene, "seed": seed, "start": label, "margin": m,
+                rows.append({"scene": scene, "seed": seed, "start": name, "margin": m,
                              "length": float(family.length(x[None])[0]),
                              "start_length": float(family.length(x0[None])[0]),
                              "certified": bool(cert.certified), "message": cert.message,
@@ -114,11 +114,11 @@ def floor_rows(gallery, scene, margins=MARGINS, max_iter=MAX_ITER, progress=None
 def more_points_rows(gallery, scene, counts=MORE_CONTROL_POINTS, progress=None):
     """Item 2 of the module docstring for one scene: a JSON-able row per count and seed."""
     v_max = gallery["settings"]["v_max"]
+    sc = scenario_from_spec(scene)
     rows = []
     for n in counts:
+        family = bspline_path(sc, **{**FAMILY, "control_points": n})
         for seed in gallery["settings"]["seeds"]:
-            sc = scenario_from_spec(scene)
-            family = bspline_path(sc, **{**FAMILY, "control_points": n})
             began = time.perf_counter()
             with warnings.catch_warnings(record=True):
                 warnings.simplefilter("always", RuntimeWarning)
@@ -134,64 +134,64 @@ def more_points_rows(gallery, scene, counts=MORE_CONTROL_POINTS, progress=None):
 
 
 def _median(values):
-    return float(np.median(values)) if len(values) else float("nan")
+    values = list(values)
+    return float(np.median(values)) if values else float("nan")
+
+
+def _shortest(rows):
+    """``{seed: the shortest length}`` over ``rows``."""
+    out = {}
+    for r in rows:
+        out[r["seed"]] = min(out.get(r["seed"], np.inf), r["length"])
+    return out
 
 
 def summarise(gallery, floor, more):
-    """Per scene: the peer's and ours' medians in the gallery run, the family's median near
-    the routes per margin (each seed's shortest over its starts; certified only, except the
-    margin 0's lower estimate over all) and at any margin (``floor_certified``: each seed's
-    shortest certified path; ``best_certified``: the shortest of all), and the plans with
-    more control points."""
+    """Per scene: the peer's and ours' medians in the gallery run (the peer's over every path
+    it found, and over the certified ones), the family's median near the routes per margin
+    (``floor_<m>``: each seed's shortest over its starts; certified only, except the margin
+    0's lower estimate over all; ``certified_<m>``: the seeds with a certified path there) and
+    at any margin (``floor_certified``: each seed's shortest certified path;
+    ``best_certified``: the shortest of all), and the plans with more control points."""
+    found = {(r["scene"], r["planner"], r["budget"]): r["median_length"]
+             for r in gallery["summary"]}
     out = []
     for scene in dict.fromkeys(r["scene"] for r in floor):
-        peer = [r for r in _runs(gallery, scene, *PEER).values() if r["success"]]
-        ours = [r for r in _runs(gallery, scene, "ours", 0.0).values() if r["success"]]
-        row = {"scene": scene,
-               "peer_median": _median([r["length"] for r in peer]),
-               "peer_certified_median": _median([r["length"] for r in peer
-                                                 if r["certify"]["certified"]]),
-               "ours_median": _median([r["length"] for r in ours if r["certify"]["certified"]])}
+        certified = gallery_lengths(gallery, scene)
+        row = {"scene": scene, "peer_median": found[(scene, *PEER)],
+               "peer_certified_median": _median(certified[label(dict(
+                   planner=PEER[0], budget=PEER[1]))]),
+               "ours_median": _median(certified[label(dict(planner="ours", budget=0.0))])}
         rows = [r for r in floor if r["scene"] == scene]
         row["seeds"] = len({r["seed"] for r in rows})
-        shortest = {}  # each seed's shortest certified path, at any margin, from any start
-        for r in rows:
-            if r["certified"]:
-                shortest[r["seed"]] = min(shortest.get(r["seed"], np.inf), r["length"])
-        row["floor_certified"] = _median(list(shortest.values()))
+        shortest = _shortest(r for r in rows if r["certified"])
+        row["floor_certified"] = _median(shortest.values())
         row["floor_certified_seeds"] = len(shortest)
         row["best_certified"] = min(shortest.values(), default=float("nan"))
         for m in sorted({r["margin"] for r in rows}, reverse=True):
-            best = {}
-            for r in rows:
-                if r["margin"] == m and (r["certified"] or m == 0.0):
-                    best[r["seed"]] = min(best.get(r["seed"], np.inf), r["length"])
-            row[f"floor_{m:g}"] = _median(list(best.values()))
-            row[f"floor_{m:g}_seeds"] = len(best)
-            row[f"certified_{m:g}"] = len({r["seed"] for r in rows
-                                           if r["margin"] == m and r["certified"]})
+            at_m = [r for r in rows if r["margin"] == m]
+            row[f"floor_{m:g}"] = _median(_shortest(
+                r for r in at_m if r["certified"] or m == 0.0).values())
+            row[f"certified_{m:g}"] = len(_shortest(r for r in at_m if r["certified"]))
         for n in sorted({r["control_points"] for r in more if r["scene"] == scene}):
             mine = [r for r in more if r["scene"] == scene and r["control_points"] == n]
-            row[f"cp{n}_median"] = _median([r["length"] for r in mine if r["certified"]])
+            row[f"cp{n}_median"] = _median(r["length"] for r in mine if r["certified"])
             row[f"cp{n}_certified"] = sum(r["certified"] for r in mine)
-            row[f"cp{n}_median_seconds"] = _median([r["seconds"] for r in mine])
+            row[f"cp{n}_median_seconds"] = _median(r["seconds"] for r in mine)
             row[f"cp{n}_max_seconds"] = max(r["seconds"] for r in mine)
             row[f"cp{n}_fallbacks"] = sum(r["fallback"] for r in mine)
         out.append(row)
     return out
 
 
-def table(summary):
-    """The summary as a Markdown table (the README's, ``benchmarks/README.md``'s and notebook
-    06's)."""
-    margins = sorted({float(k.split("_")[1]) for r in summary for k in r
-                      if k.startswith("floor_") and k.split("_")[1][0].isdigit()
-                      and not k.endswith("_seeds")}, reverse=True)
-    counts = sorted({int(k[2:].split("_")[0]) for r in summary for k in r
-                     if k.startswith("cp") and k.endswith("_median")})
+def table(summary, margins=MARGINS, counts=MORE_CONTROL_POINTS):
+    """The summary (of a run at ``margins`` and ``counts``) as a Markdown table (the
+    README's, ``benchmarks/README.md``'s and notebook 06's)."""
+    margins = sorted(margins, reverse=True)
     head = (["scene", "InformedRRT\\* 5 s (certified)", "ours (gallery run)"]
             + [f"margin {m:g}" for m in margins if m > 0]
-            + ["any margin: median, best", "margin 0 (certified or not)"]
+            + ["any margin: median, best"]
+            + (["margin 0 (certified or not)"] if 0.0 in margins else [])
             + [f"{n} control points: median, certified, median / worst time [s]"
                for n in counts])
     lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
@@ -199,7 +199,7 @@ def table(summary):
         n_seeds = r["seeds"]
         cells = [r["scene"], f"{r['peer_median']:.4f} ({r['peer_certified_median']:.4f})",
                  f"{r['ours_median']:.4f}"]
-        cells += [f"{r[f'floor_{m:g}']:.4f} ({r[f'floor_{m:g}_seeds']}/{n_seeds})"
+        cells += [f"{r[f'floor_{m:g}']:.4f} ({r[f'certified_{m:g}']}/{n_seeds})"
                   for m in margins if m > 0]
         cells.append(f"{r['floor_certified']:.5f}, {r['best_certified']:.5f}")
         if 0.0 in margins:
